@@ -1,0 +1,26 @@
+# `make report` and `make test` work on a fresh machine with only Python 3.11:
+# both create .venv/ and install the project (once; again only when pyproject.toml changes).
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   := .venv
+STAMP  := $(VENV)/.installed
+
+.PHONY: install test report clean
+
+$(VENV)/bin/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): pyproject.toml | $(VENV)/bin/python
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest -q
+
+report: $(STAMP)
+	$(VENV)/bin/partival report
+
+clean:
+	rm -rf $(VENV) reports/runs reports/html

@@ -1,0 +1,290 @@
+"""Scene files: one self-contained TOML file -> a frozen, fully validated `Scene`.
+
+Layout of a case file (every table is checked against a schema; unknown keys are errors):
+
+    [case]          method, title, description, engines
+    [geometry]      method-specific (the method's registered schema)
+    [initial]       method-specific initial state
+    [time]          method-specific stepping (integrator, dt, t_end, ...)
+    [effects.<e>]   model = "..." plus the model's parameters (the effect registry)
+    [analytic]      solution = "<name>": the analytic (or tight numerical) reference
+    [[expect]]      checks: quantity, and expected (+ rtol/atol) or max or min, source
+    [[convergence]] order studies; [workprecision]; [[stability]]
+    [quick]         dotted overrides for the short mode used by tests and `report --quick`
+
+Dotted overrides (`--set time.dt=0.01`, list items by index: `expect.0.max=1`) are applied to
+the raw TOML before validation, so an override is validated exactly like the file.
+"""
+from __future__ import annotations
+
+import copy
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from . import effects as fx
+from .schema import Field, SceneError, check_table
+
+CASE = {
+    "method": Field("str", doc="the method (registry name)"),
+    "title": Field("str", doc="one-line title"),
+    "description": Field("str", "", "what the case shows and why"),
+    "engines": Field("strs", ["reference"], "engines that run this case"),
+    "id": Field("str", "", "case id; default <method>.<file stem>"),
+}
+EXPECT = {
+    "quantity": Field("str", doc="observable name"),
+    "label": Field("str", "", "display label; default the quantity"),
+    "set": Field("table", {}, "dotted overrides for the run this check reads"),
+    "expected": Field("value", None, "a number, or 'analytic:<name>'"),
+    "rtol": Field("float", None, "relative tolerance", low=0.0, low_inclusive=True),
+    "atol": Field("float", None, "absolute tolerance", low=0.0, low_inclusive=True),
+    "max": Field("float", None, "upper bound: passes when observed <= max"),
+    "min": Field("float", None, "lower bound: passes when observed >= min"),
+    "source": Field("str", "", "where the expected value comes from"),
+    "engines": Field("strs", None, "engines this check applies to; default all"),
+}
+CONVERGENCE = {
+    "name": Field("str", "", "label of the study"),
+    "parameter": Field("str", doc="dotted key swept, e.g. time.dt"),
+    "values": Field("floats", doc="values of the parameter"),
+    "quantity": Field("str", doc="error observable"),
+    "expected_order": Field("float", doc="expected slope of log(error) vs log(parameter)"),
+    "tolerance": Field("float", 0.1, "allowed |observed - expected| order", low=0.0),
+    "max_error": Field("float", doc="cap on the finest error", low=0.0),
+    "set": Field("table", {}, "dotted overrides for every run of the study"),
+}
+WORKPRECISION = {
+    "parameter": Field("str", doc="dotted key swept"),
+    "values": Field("floats", doc="values of the parameter"),
+    "quantity": Field("str", doc="error observable"),
+    "repeats": Field("int", 3, "timed repeats after one warm-up run", low=0, low_inclusive=False),
+    "series": Field("tables", [{"label": "", "set": {}}], "curves: label and dotted overrides"),
+    "engines": Field("strs", None, "engines to time; default the case's engines"),
+}
+SERIES = {"label": Field("str", doc="curve label"), "set": Field("table", {}, "dotted overrides")}
+STABILITY = {
+    "name": Field("str", "", "label"),
+    "parameter": Field("str", "time.dt", "dotted key scanned"),
+    "theory": Field("value", "preflight", "'preflight', 'analytic:<name>' or a number"),
+    "bracket": Field("floats", [0.5, 1.5], "scan interval as multiples of the theory", low=0.0),
+    "rtol": Field("float", 1e-3, "bisection resolution, relative", low=0.0),
+    "criterion": Field("str", doc="observable; the run is stable when it is <= threshold"),
+    "threshold": Field("float", doc="stability threshold on the criterion"),
+    "tolerance": Field("float", 0.01, "allowed |measured/theory - 1|", low=0.0),
+    "set": Field("table", {}, "dotted overrides"),
+}
+ANALYTIC = {"solution": Field("str", None, "analytic or tight numerical reference solution")}
+TOP = {"case", "geometry", "initial", "time", "effects", "analytic", "expect", "convergence",
+       "workprecision", "stability", "quick"}
+
+
+@dataclass(frozen=True)
+class EffectSpec:
+    model: str
+    params: Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class Scene:
+    path: str
+    id: str
+    method: str
+    title: str
+    description: str
+    engines: tuple
+    geometry: Mapping
+    initial: Mapping
+    time: Mapping
+    effects: Mapping[str, EffectSpec]
+    analytic: Mapping
+    expect: tuple
+    convergence: tuple
+    workprecision: Mapping | None
+    stability: tuple
+    quick: Mapping
+    raw: Mapping
+
+    def override(self, sets: Mapping[str, Any], origin: str = "set") -> "Scene":
+        """A new scene with dotted overrides applied to the raw file, re-validated."""
+        if not sets:
+            return self
+        raw = apply_overrides(self.raw, sets, self.path, origin)
+        return from_dict(raw, self.path, self.id)
+
+    def quick_mode(self) -> "Scene":
+        return self.override(dict(self.quick), "quick")
+
+    def measurements(self) -> list[str]:
+        out = ["run"] if self.expect else []
+        out += ["convergence"] if self.convergence else []
+        out += ["workprecision"] if self.workprecision else []
+        out += ["stability"] if self.stability else []
+        return out
+
+
+def _freeze(d):
+    if isinstance(d, dict):
+        return MappingProxyType({k: _freeze(v) for k, v in d.items()})
+    if isinstance(d, list):
+        return tuple(_freeze(v) for v in d)
+    return d
+
+
+def thaw(d):
+    if isinstance(d, Mapping):
+        return {k: thaw(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [thaw(v) for v in d]
+    return d
+
+
+def apply_overrides(raw, sets: Mapping[str, Any], path, origin="set") -> dict:
+    """Return a copy of `raw` with each dotted key set; a path through nothing is an error."""
+    raw = copy.deepcopy(thaw(raw))
+    for dotted, value in sets.items():
+        parts = str(dotted).split(".")
+        node, walked = raw, []
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            where = ".".join(walked + [part])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise SceneError(path, where, f"{origin} override: index out of range "
+                                     f"(the list has {len(node)} items)")
+                part = int(part)
+            elif isinstance(node, dict):
+                if not last and part not in node:
+                    raise SceneError(path, where, f"{origin} override {dotted!r} resolves to nothing: "
+                                     "no such table in the case", sorted(node))
+            else:
+                raise SceneError(path, where, f"{origin} override {dotted!r} resolves to nothing: "
+                                 f"{'.'.join(walked)} is a value, not a table")
+            if last:
+                node[part] = copy.deepcopy(thaw(value))
+            else:
+                node = node[part]
+            walked.append(str(part))
+    return raw
+
+
+def parse_set(text: str) -> tuple[str, Any]:
+    """'a.b=value' -> ('a.b', value), the value read as TOML (a bare word stays a string)."""
+    if "=" not in text:
+        raise SceneError("--set", text, "expected dotted.key=value")
+    key, value = text.split("=", 1)
+    try:
+        return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value.strip()
+
+
+def load(path, sets: Mapping[str, Any] | None = None) -> Scene:
+    """Read and validate a case file, with optional dotted overrides (as from --set)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SceneError(path, "", f"cannot read the case file ({e.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(path, "", f"malformed TOML: {e}") from None
+    if sets:
+        raw = apply_overrides(raw, sets, path, "--set")
+    return from_dict(raw, str(path))
+
+
+def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
+    fx.load_all()
+    unknown = sorted(set(raw) - TOP)
+    if unknown:
+        raise SceneError(path, unknown[0], "unknown table", sorted(TOP))
+    case = check_table(raw.get("case"), CASE, path, "case")
+    if case["method"] not in fx.METHODS:
+        raise SceneError(path, "case.method", f"unknown method {case['method']!r}", sorted(fx.METHODS))
+    spec = fx.METHODS[case["method"]]
+    sections = {name: check_table(raw.get(name), fields, path, name)
+                for name, fields in spec.sections.items()}
+    for name in ("geometry", "initial", "time"):
+        if name in raw and name not in spec.sections:
+            raise SceneError(path, name, f"method {spec.name!r} has no [{name}] table", sorted(spec.sections))
+    effects = _effects(raw.get("effects", {}), spec.name, path)
+    expect = tuple(_expect(e, path, i) for i, e in enumerate(_tables(raw, "expect", path)))
+    conv = tuple(check_table(c, CONVERGENCE, path, f"convergence.{i}")
+                 for i, c in enumerate(_tables(raw, "convergence", path)))
+    wp = None
+    if "workprecision" in raw:
+        wp = check_table(raw["workprecision"], WORKPRECISION, path, "workprecision")
+        wp["series"] = [check_table(s, SERIES, path, f"workprecision.series.{i}")
+                        for i, s in enumerate(wp["series"])]
+    stab = tuple(_stability(s, path, i) for i, s in enumerate(_tables(raw, "stability", path)))
+    quick = raw.get("quick", {})
+    if not isinstance(quick, dict):
+        raise SceneError(path, "quick", "expected a table of dotted overrides")
+    sid = scene_id or case["id"] or f"{spec.name}.{Path(path).stem}"
+    return Scene(path=path, id=sid, method=spec.name, title=case["title"],
+                 description=case["description"], engines=tuple(case["engines"]),
+                 geometry=_freeze(sections.get("geometry", {})),
+                 initial=_freeze(sections.get("initial", {})),
+                 time=_freeze(sections.get("time", {})), effects=MappingProxyType(effects),
+                 analytic=_freeze(check_table(raw.get("analytic"), ANALYTIC, path, "analytic")),
+                 expect=_freeze(list(expect)), convergence=_freeze(list(conv)),
+                 workprecision=_freeze(wp) if wp else None, stability=_freeze(list(stab)),
+                 quick=_freeze(quick), raw=_freeze(raw))
+
+
+def _tables(raw, name, path) -> list:
+    value = raw.get(name, [])
+    if isinstance(value, dict):
+        value = [value]
+    if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+        raise SceneError(path, name, "expected a table or an array of tables ([[...]])")
+    return value
+
+
+def _effects(raw, method, path) -> dict:
+    if not isinstance(raw, dict):
+        raise SceneError(path, "effects", "expected tables [effects.<name>]")
+    known = fx.effects_of(method)
+    out = {}
+    for name, table in raw.items():
+        where = f"effects.{name}"
+        if name not in known:
+            raise SceneError(path, where, f"unknown effect for method {method!r}", sorted(known))
+        if not isinstance(table, dict):
+            raise SceneError(path, where, "expected a table")
+        models = known[name]
+        if "model" not in table:
+            raise SceneError(path, f"{where}.model", "missing required key", sorted(models))
+        model = table["model"]
+        if model not in models:
+            raise SceneError(path, f"{where}.model", f"unknown model {model!r}", sorted(models))
+        params = {k: v for k, v in table.items() if k != "model"}
+        out[name] = EffectSpec(model, MappingProxyType(
+            check_table(params, models[model].params, path, where)))
+    return out
+
+
+def _expect(raw, path, i) -> dict:
+    e = check_table(raw, EXPECT, path, f"expect.{i}")
+    kinds = [k for k in ("expected", "max", "min") if e[k] is not None]
+    if len(kinds) != 1:
+        raise SceneError(path, f"expect.{i}", "give exactly one of expected, max, min",
+                         ("expected", "max", "min"))
+    if e["expected"] is not None and e["rtol"] is None and e["atol"] is None:
+        raise SceneError(path, f"expect.{i}", "an expected value needs rtol or atol", ("rtol", "atol"))
+    if isinstance(e["expected"], str) and not e["expected"].startswith(("analytic:", "engine:")):
+        raise SceneError(path, f"expect.{i}.expected", f"unknown reference {e['expected']!r}",
+                         ("<number>", "analytic:<name>", "engine:<name>"))
+    e["label"] = e["label"] or e["quantity"]
+    return e
+
+
+def _stability(raw, path, i) -> dict:
+    s = check_table(raw, STABILITY, path, f"stability.{i}")
+    if len(s["bracket"]) != 2 or not s["bracket"][0] < s["bracket"][1]:
+        raise SceneError(path, f"stability.{i}.bracket", "expected [low, high] with low < high")
+    return s

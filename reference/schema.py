@@ -1,0 +1,143 @@
+"""Strict, self-describing schemas for scene tables.
+
+A `Field` states the type, default, constraint and meaning (with units) of one key.
+`check_table` validates a raw TOML table against a dict of fields: unknown keys,
+missing keys, wrong types and violated constraints raise `SceneError`, whose message
+names the file, the dotted key and the valid choices.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+REQUIRED = object()
+
+_TYPES = {
+    "float": "a number",
+    "int": "an integer",
+    "str": "a string",
+    "bool": "true or false",
+    "floats": "a list of numbers",
+    "ints": "a list of integers",
+    "strs": "a list of strings",
+    "table": "a table",
+    "tables": "a list of tables",
+    "value": "a number or a string",
+}
+
+
+class SceneError(ValueError):
+    """Bad input in a scene: names the file, the dotted key and the valid choices."""
+
+    def __init__(self, path, key: str, message: str, choices=()):
+        self.path, self.key, self.choices = str(path), key, tuple(choices)
+        text = f"{path}: {key}: {message}" if key else f"{path}: {message}"
+        if self.choices:
+            text += f" (valid: {', '.join(map(str, self.choices))})"
+        super().__init__(text)
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a scene table.
+
+    kind: one of _TYPES; default: REQUIRED or a value; doc: meaning with units;
+    choices: allowed values; low/high: bounds, strict unless *_inclusive.
+    """
+
+    kind: str
+    default: Any = REQUIRED
+    doc: str = ""
+    choices: tuple = ()
+    low: float | None = None
+    high: float | None = None
+    low_inclusive: bool = False
+    high_inclusive: bool = True
+
+    def describe(self) -> str:
+        bits = [_TYPES[self.kind]]
+        if self.low is not None:
+            bits.append(f"{'>=' if self.low_inclusive else '>'} {self.low:g}")
+        if self.high is not None:
+            bits.append(f"{'<=' if self.high_inclusive else '<'} {self.high:g}")
+        return " ".join(bits)
+
+
+def positive(doc: str, default=REQUIRED) -> Field:
+    return Field("float", default, doc, low=0.0)
+
+
+def nonnegative(doc: str, default=REQUIRED) -> Field:
+    return Field("float", default, doc, low=0.0, low_inclusive=True)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _coerce(field: Field, value, path, key):
+    kind = field.kind
+    bad = SceneError(path, key, f"expected {field.describe()}, got {value!r}", field.choices)
+    if kind == "float":
+        if not _is_number(value) or not math.isfinite(value):
+            raise bad
+        value = float(value)
+    elif kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad
+    elif kind == "str":
+        if not isinstance(value, str):
+            raise bad
+    elif kind == "bool":
+        if not isinstance(value, bool):
+            raise bad
+    elif kind in ("floats", "ints", "strs"):
+        item = {"floats": "float", "ints": "int", "strs": "str"}[kind]
+        if not isinstance(value, list) or not value:
+            raise bad
+        value = [_coerce(Field(item, low=field.low, low_inclusive=field.low_inclusive),
+                         v, path, f"{key}[{i}]") for i, v in enumerate(value)]
+        return value
+    elif kind == "table":
+        if not isinstance(value, dict):
+            raise bad
+        return value
+    elif kind == "tables":
+        if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
+            raise bad
+        return value
+    elif kind == "value":
+        if not (_is_number(value) or isinstance(value, str)):
+            raise bad
+        return float(value) if _is_number(value) else value
+    if field.choices and value not in field.choices:
+        raise SceneError(path, key, f"unknown value {value!r}", field.choices)
+    if _is_number(value):
+        if field.low is not None and (value < field.low or (value == field.low and not field.low_inclusive)):
+            raise bad
+        if field.high is not None and (value > field.high or (value == field.high and not field.high_inclusive)):
+            raise bad
+    return value
+
+
+def check_table(raw, fields: dict[str, Field], path, where: str) -> dict:
+    """Validate `raw` (a TOML table) against `fields`; return a new dict with defaults filled."""
+    if raw is None:
+        raw = {}
+    if not isinstance(raw, dict):
+        raise SceneError(path, where, f"expected a table, got {raw!r}")
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        raise SceneError(path, f"{where}.{unknown[0]}" if where else unknown[0],
+                         "unknown key", sorted(fields))
+    out = {}
+    for name, field in fields.items():
+        key = f"{where}.{name}" if where else name
+        if name in raw:
+            out[name] = _coerce(field, raw[name], path, key)
+        elif field.default is REQUIRED:
+            raise SceneError(path, key, f"missing required key ({field.describe()}: {field.doc})")
+        else:
+            out[name] = field.default
+    return out

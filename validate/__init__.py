@@ -1,0 +1,1 @@
+"""partival's validation layer: adapters, observables, checks, measurements, store, report."""

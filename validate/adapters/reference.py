@@ -1,0 +1,30 @@
+"""The in-process reference engine: `reference.<method>.simulate(scene)`."""
+from __future__ import annotations
+
+import importlib
+
+from . import Adapter, register
+
+
+def _module(scene):
+    return importlib.import_module(f"reference.{scene.method}")
+
+
+def _supports(scene):
+    mod = _module(scene)
+    return None if hasattr(mod, "simulate") else f"reference.{scene.method} has no simulate()"
+
+
+def _run(scene):
+    traj = _module(scene).simulate(scene)
+    traj.meta.setdefault("engine", "reference")
+    return traj
+
+
+def preflight(scene):
+    """The method's pre-flight limits (an empty list for a method without any)."""
+    fn = getattr(_module(scene), "preflight", None)
+    return fn(scene) if fn else []
+
+
+ADAPTER = register(Adapter("reference", _supports, _run, "partival's numpy reference engines"))

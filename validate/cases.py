@@ -1,0 +1,70 @@
+"""Finding and loading cases: by id (method.name under cases/) or by path; names checked."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from reference import scene as scene_mod
+from reference.schema import SceneError
+from .adapters import ENGINES
+from .analytic import SOLUTIONS, VALUES
+from .observables import names_for
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = Path(os.environ.get("PARTIVAL_CASES", ROOT / "cases"))
+
+
+def discover() -> dict[str, Path]:
+    """Case id -> path for every cases/<method>/<name>.toml."""
+    return {f"{p.parent.name}.{p.stem}": p for p in sorted(CASES.glob("*/*.toml"))}
+
+
+def resolve(ref: str) -> Path:
+    p = Path(ref)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    known = discover()
+    if ref not in known:
+        raise SceneError(ref, "", "unknown case id and no such file", sorted(known))
+    return known[ref]
+
+
+def load(ref: str, sets=None, quick: bool = False):
+    """Load a case by id or path, apply --set overrides (and the quick mode), check every name."""
+    scene = scene_mod.load(resolve(ref), sets)
+    if quick:
+        scene = scene.quick_mode()
+    check_names(scene)
+    return scene
+
+
+def check_names(scene):
+    """Names the schema cannot know: observables, references, engines."""
+    path, obs = scene.path, names_for(scene.method)
+    ENGINES.load(), SOLUTIONS.load(), VALUES.load()
+
+    def need(name, valid, key):
+        if name not in valid:
+            raise SceneError(path, key, f"unknown name {name!r}", sorted(valid))
+
+    for i, e in enumerate(scene.engines):
+        need(e, ENGINES, f"case.engines[{i}]")
+    if scene.analytic["solution"] is not None:
+        need(scene.analytic["solution"], SOLUTIONS, "analytic.solution")
+    for i, e in enumerate(scene.expect):
+        need(e["quantity"], obs, f"expect.{i}.quantity")
+        _ref(e["expected"], path, f"expect.{i}.expected", need)
+    for i, c in enumerate(scene.convergence):
+        need(c["quantity"], obs, f"convergence.{i}.quantity")
+    if scene.workprecision:
+        need(scene.workprecision["quantity"], obs, "workprecision.quantity")
+    for i, s in enumerate(scene.stability):
+        need(s["criterion"], obs, f"stability.{i}.criterion")
+        if s["theory"] != "preflight":
+            _ref(s["theory"], path, f"stability.{i}.theory", need)
+
+
+def _ref(value, path, key, need):
+    if isinstance(value, str):
+        kind, _, name = value.partition(":")
+        need(name, VALUES if kind == "analytic" else ENGINES, key)

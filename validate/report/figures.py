@@ -1,0 +1,88 @@
+"""Report figures (matplotlib, Agg): convergence with fitted slopes and reference triangles,
+work-precision with every engine on one axis, stability probes against theory."""
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ..results import atomic_write  # noqa: E402
+
+
+def _save(fig, path):
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write(path, buf.getvalue())
+
+
+def _triangle(ax, x, y, order, color):
+    """A slope triangle of the expected order below the finest point."""
+    x0, x1 = x / 2.0 ** 0.5, x
+    y0 = y * 0.5
+    y1 = y0 * (x1 / x0) ** order
+    ax.plot([x0, x1, x1, x0], [y0, y0, y1, y0], color=color, lw=0.8, alpha=0.7)
+    ax.text(x1 * 1.03, (y0 * y1) ** 0.5, f"{order:g}", color=color, fontsize=8, va="center")
+
+
+def convergence(rows, path, title):
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for k, r in enumerate(rows):
+        c = f"C{k}"
+        v, e = np.asarray(r["values"]), np.asarray(r["errors"])
+        ax.loglog(v, e, "o", color=c)
+        fit = np.polyfit(np.log(v), np.log(e), 1)
+        vv = np.geomspace(v.min(), v.max(), 20)
+        ax.loglog(vv, np.exp(np.polyval(fit, np.log(vv))), "-", color=c,
+                  label=f"{r['engine']}: {r['name']}: p = {r['observed_order']:.2f} (expected {r['expected_order']:g})")
+        i = int(np.argmin(v))
+        _triangle(ax, v[i], e[i], r["expected_order"], c)
+    ax.set_xlabel(rows[0]["parameter"])
+    ax.set_ylabel(rows[0]["quantity"])
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def workprecision(rows, path, title):
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    curves = {}
+    for r in rows:
+        curves.setdefault((r["engine"], r["series"]), []).append(r)
+    for k, ((engine, series), pts) in enumerate(curves.items()):
+        pts = sorted(pts, key=lambda p: p["median_s"])
+        t = [p["median_s"] for p in pts]
+        e = [max(p["error"], 1e-300) for p in pts]
+        ax.loglog(t, e, "o-", color=f"C{k}", label=f"{engine}: {series}" if series else engine)
+    ax.set_xlabel("wall time per run, s (median)")
+    ax.set_ylabel(rows[0]["quantity"])
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(fig, path)
+
+
+def stability(rows, path, title):
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    top = max([p["metric"] for r in rows for p in r["probes"] if p["metric"] is not None] + [1.0]) * 10
+    for k, r in enumerate(rows):
+        c = f"C{k}"
+        for p in r["probes"]:
+            y = p["metric"] if p["metric"] is not None else top
+            ax.semilogy(p["value"] / r["theory"], y, "o" if p["stable"] else "x", color=c, ms=5)
+        if r["measured"] is not None:
+            ax.axvline(r["measured"] / r["theory"], color=c, ls="--", lw=0.8,
+                       label=f"{r['name']}: measured {r['measured'] / r['theory']:.5f} x theory")
+        ax.axhline(r["threshold"], color="grey", lw=0.6)
+    ax.axvline(1.0, color="k", lw=1.0, label="theory")
+    ax.set_xlabel(f"{rows[0]['parameter']} / theory  (o stable, x unstable; top row: diverged)")
+    ax.set_ylabel(rows[0]["criterion"])
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    _save(fig, path)

@@ -1,0 +1,40 @@
+"""Work-precision ("what accuracy costs in time"): error against wall time, every engine.
+
+Per engine, series and point: one warm-up run, then `repeats` timed runs (time.perf_counter);
+median and min of the whole run, and the engine's own setup and stepping times.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .observables import observe
+from .runner import simulate
+
+
+def workprecision(scene, engines=None, unsafe: bool = False) -> list[dict]:
+    wp = scene.workprecision
+    if not wp:
+        return []
+    rows = []
+    for engine in engines or wp["engines"] or scene.engines:
+        for series in wp["series"]:
+            base = scene.override(dict(series["set"]))
+            for value in wp["values"]:
+                s = base.override({wp["parameter"]: value})
+                traj = simulate(s, engine, unsafe)  # warm-up
+                walls, setups, runs = [], [], []
+                for _ in range(wp["repeats"]):
+                    t0 = time.perf_counter()
+                    traj = simulate(s, engine, unsafe)
+                    walls.append(time.perf_counter() - t0)
+                    setups.append(traj.meta.get("setup_s", np.nan))
+                    runs.append(traj.meta.get("run_s", np.nan))
+                rows.append(dict(case=scene.id, engine=engine, series=series["label"],
+                                 parameter=wp["parameter"], value=value, quantity=wp["quantity"],
+                                 error=observe(wp["quantity"], traj, s),
+                                 median_s=float(np.median(walls)), min_s=float(np.min(walls)),
+                                 setup_s=float(np.median(setups)), run_s=float(np.median(runs)),
+                                 repeats=wp["repeats"]))
+    return rows
