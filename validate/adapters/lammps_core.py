@@ -1,0 +1,72 @@
+"""Loading and driving the LAMMPS library from the PyPI wheel, always in a child process.
+
+The wheel's liblammps.so needs libmpi.so.12 from the `mpich` wheel, which sits in
+<venv>/lib, off the loader's path: it is preloaded with RTLD_GLOBAL (LAMMPS-NOTES.md).
+A LAMMPS failure (bad parameters, lost atoms, a segfault after a rejected pair_coeff) is
+one case's EngineError: `run_script` runs in a spawned child via `child.run_isolated`.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import sys
+
+import numpy as np
+
+from .child import run_isolated
+
+# NaN is silent in LAMMPS: this guard stops the run on the first step with non-finite energy.
+NAN_GUARD = ["compute partival_ke all ke",
+             'variable partival_nan equal "c_partival_ke != c_partival_ke"',
+             "fix partival_nan all halt 1 v_partival_nan == 1 error hard"]
+
+
+def available() -> str | None:
+    """None when the lammps module and its MPI library load; else the reason."""
+    try:
+        import lammps  # noqa: F401
+    except ImportError as e:
+        return f"the lammps Python module is not installed ({e})"
+    lib = os.path.join(sys.prefix, "lib", "libmpi.so.12")
+    if not os.path.exists(lib):
+        return f"libmpi.so.12 not found at {lib} (install the mpich wheel)"
+    return None
+
+
+def open_lammps():
+    """A quiet lammps.lammps instance (call only inside the child process)."""
+    ctypes.CDLL(os.path.join(sys.prefix, "lib", "libmpi.so.12"), mode=ctypes.RTLD_GLOBAL)
+    import lammps
+
+    return lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+
+
+def _script_in_child(setup: list[str], chunks: int, steps: int, gather: dict) -> dict:
+    """Run `setup`, then `chunks` x `run steps` (later chunks with pre no post no so that
+    setup does not re-evaluate forces), gathering per-atom arrays after each chunk."""
+    lmp = open_lammps()
+    try:
+        for line in setup:
+            lmp.command(line)
+        out = {name: [] for name in gather}
+
+        def grab():
+            for name, (what, count) in gather.items():
+                out[name].append(np.array(lmp.gather(what, 1, count), float).reshape(-1, count))
+
+        grab()
+        for c in range(chunks):
+            lmp.command(f"run {steps}" + ("" if c == 0 else " pre no post no"))
+            grab()
+        return {k: np.stack(v) for k, v in out.items()}
+    finally:
+        lmp.close()
+
+
+def run_script(setup: list[str], chunks: int, steps: int, gather: dict, timeout=None) -> dict:
+    """Run a LAMMPS script in a child process; returns {name: (chunks+1, natoms, count)}.
+
+    gather: name -> (LAMMPS per-atom quantity, components), e.g. {"x": ("x", 3)}, ordered
+    by atom id. Raises EngineError with LAMMPS's message, or how the child died.
+    """
+    return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout)
