@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from reference.schema import SceneError
@@ -34,6 +35,7 @@ def _parser() -> argparse.ArgumentParser:
     common(sp)
     sp.add_argument("--engine", action="append", help="engine(s) to run (default: the case's engines)")
     sp.add_argument("--unsafe", action="store_true", help="run even beyond the pre-flight stability limit")
+    sp.add_argument("--np", type=int, default=1, help="MPI ranks for engines that support them (LAMMPS)")
     sp = sub.add_parser("converge", help="convergence studies: observed order of accuracy")
     common(sp, many=False)
     sp.add_argument("--engine", default="reference")
@@ -43,6 +45,11 @@ def _parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("stability", help="measured stability boundary against theory")
     common(sp, many=False)
     sp.add_argument("--engine", default="reference")
+    sp = sub.add_parser("bench", help="throughput benchmarks (measured in one run, ratios to peers)")
+    sp.add_argument("name", nargs="*", help="benchmark names (default all)")
+    sp.add_argument("--quick", action="store_true", help="small sizes")
+    sp.add_argument("--json", action="store_true")
+    sp.add_argument("--store", help="results store folder (default reports/runs)")
     sp = sub.add_parser("report", help="regenerate the HTML report")
     sp.add_argument("--quick", action="store_true", help="the short mode of every case")
     sp.add_argument("--out", help="output folder (default reports/)")
@@ -89,7 +96,8 @@ def _human_run(r):
 def cmd_run(args) -> int:
     from .runner import run_case
 
-    rows, bad = [], False
+    os.environ["PARTIVAL_LAMMPS_NP"] = str(args.np)
+    rows = []
     for ref in args.case:
         try:
             scene = cases.load(ref, _sets(args), args.quick)
@@ -149,6 +157,40 @@ def cmd_stability(args) -> int:
     return _measure(args, lambda s: stability(s, args.engine), "stability", human)
 
 
+def run_benchmarks(names=None, quick=False) -> list[dict]:
+    """Run benchmarks; one row each: name, title, columns, rows, notes (or status error)."""
+    from .benchmarks import BENCHMARKS
+
+    BENCHMARKS.load()
+    out = []
+    for name in names or sorted(BENCHMARKS):
+        fn = BENCHMARKS.get_fn(name)
+        try:
+            res = fn(quick)
+            out.append(dict(name=name, title=fn.title, status="pass", columns=res["columns"],
+                            rows=res["rows"], notes=res.get("notes", []), quick=quick))
+        except Exception as e:  # one failing benchmark never stops the others
+            out.append(dict(name=name, title=fn.title, status="error", columns=[], rows=[],
+                            notes=[], error=f"{type(e).__name__}: {e}", quick=quick))
+    return out
+
+
+def cmd_bench(args) -> int:
+    try:
+        rows = run_benchmarks(args.name, args.quick)
+    except KeyError as e:
+        print(f"partival: {e.args[0]}", file=sys.stderr)
+        return 2
+
+    def human(r):
+        lines = [f"{r['name']}: {r['title']}" + (f"  ERROR {r['error']}" if r.get("error") else "")]
+        lines += ["   " + "  ".join(f"{c}={row.get(c)!r}" for c in r["columns"]) for row in r["rows"]]
+        return "\n".join(lines + [f"   note: {n}" for n in r["notes"]])
+    _emit(rows, args.json, human)
+    Store(args.store).record([dict(r, kind="bench") for r in rows], "bench")
+    return 0 if all(r["status"] == "pass" for r in rows) else 1
+
+
 def cmd_report(args) -> int:
     from .report import build
 
@@ -160,7 +202,7 @@ def main(argv=None) -> int:
     try:
         return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
                 "workprecision": cmd_workprecision, "stability": cmd_stability,
-                "report": cmd_report}[args.command](args)
+                "bench": cmd_bench, "report": cmd_report}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2

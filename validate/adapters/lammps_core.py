@@ -70,3 +70,8 @@ def run_script(setup: list[str], chunks: int, steps: int, gather: dict, timeout=
     by atom id. Raises EngineError with LAMMPS's message, or how the child died.
     """
     return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout)
+
+
+def ranks() -> int:
+    """MPI ranks requested with `partival run --np N` (1: the library in a child process)."""
+    return max(1, int(os.environ.get("PARTIVAL_LAMMPS_NP", "1")))

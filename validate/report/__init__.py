@@ -109,15 +109,51 @@ def build(out=None, quick=False, only=None, store: Store | None = None) -> int:
         (bar.write if tty else print)(line, **({} if tty else dict(file=sys.stderr, flush=True)))
         bar.update(1)
     bar.close()
+    bench = [] if only else _benchmarks(quick, tty, bar)
+    all_rows += [dict(b, kind="bench") for b in bench]
     run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = environment()
+    if bench:
+        _bench_page(out, bench, env, quick)
     for cid, scene in scenes.items():
         rows = [r for r in all_rows if r.get("case") == cid]
         _case_page(out, scene, rows, store, run_id, env, quick)
     _index(out, ids, all_rows, scenes, store, run_id, env, quick)
     failed = [r for r in all_rows if r.get("status", "pass") in ("fail", "error") or r.get("passed") is False]
+    if failed:
+        print("failing: " + ", ".join(sorted({f"{r.get('case') or r.get('name')} ({r['kind']})" for r in failed})),
+              file=sys.stderr)
     print(f"report: {out / 'index.html'} ({len(ids)} cases, {len(failed)} failing rows)", file=sys.stderr)
     return 0 if not failed else 1
+
+
+def _benchmarks(quick, tty, bar):
+    from ..cli import run_benchmarks
+    from ..benchmarks import BENCHMARKS
+
+    out = []
+    for name in sorted(BENCHMARKS.load()):
+        t0 = time.perf_counter()
+        out += run_benchmarks([name], quick)
+        line = f"[bench] {name}: {out[-1]['status']} ({time.perf_counter() - t0:.1f} s)"
+        print(line, file=sys.stderr, flush=True)
+    return out
+
+
+def _bench_page(out, bench, env, quick):
+    body = ["<p><a href='index.html'>&larr; all cases</a></p><h1>Benchmarks</h1>",
+            "<p>Throughput measured in one run on this machine (medians of repeats); ratios "
+            "compare engines measured side by side. Not timed tests.</p>"]
+    for b in bench:
+        body.append(f"<h2>{html.escape(b['title'])}</h2>")
+        if b.get("error"):
+            body.append(f"<p class='error'>error: {html.escape(b['error'])}</p>")
+        if b["rows"]:
+            df = pd.DataFrame(b["rows"], columns=b["columns"])
+            _csv(out, f"bench-{b['name']}", df)
+            body.append(_table(df))
+        body += [f"<p class='note'>{html.escape(n)}</p>" for n in b["notes"]]
+    atomic_write(out / "benchmarks.html", _page("partival benchmarks", "\n".join(body), env, quick))
 
 
 def _footer(env, quick) -> str:
@@ -257,5 +293,6 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick):
         lines.append("<tr>" + "".join(cells) + "</tr>")
     body = (f"<h1>partival validation report</h1><p>Each case runs in every engine it names; checks "
             f"compare against analytic solutions, published data or another engine with stated "
-            f"tolerances. Run {run_id}.</p><table>{''.join(lines)}</table>")
+            f"tolerances. Run {run_id}. <a href='benchmarks.html'>Benchmarks</a>.</p>"
+            f"<table>{''.join(lines)}</table>")
     atomic_write(out / "index.html", _page("partival validation report", body, env, quick))
