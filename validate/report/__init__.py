@@ -230,9 +230,31 @@ def _case_page(out, scene, rows, store, run_id, env, quick):
         df = _kind_table(kind, good, store, run_id)
         _csv(out, f"{cid}-{kind}", df)
         body.append(_table(df, "result"))
+    body += _artifacts(out, scene)
     body.append(f"<h2>Scene file</h2><details><summary>{html.escape(Path(scene.path).name)}</summary>"
                 f"<pre>{html.escape(Path(scene.path).read_text())}</pre></details>")
     atomic_write(out / "cases" / f"{cid}.html", _page(scene.title, "\n".join(body), env, quick))
+
+
+def _artifacts(out, scene) -> list[str]:
+    from ..artifacts import ARTIFACTS
+
+    fn = ARTIFACTS.load().get(scene.method)
+    if fn is None:
+        return []
+    body = ["<h2>Pictures and files</h2>"]
+    try:
+        items = fn(scene, out / "artifacts" / scene.id)
+    except Exception as e:  # a broken picture is reported, the report goes on
+        return body + [f"<p class='error'>artifacts failed: {html.escape(f'{type(e).__name__}: {e}')}</p>"]
+    for title, path in items:
+        rel = Path(path).resolve().relative_to(out.resolve())
+        if Path(path).suffix.lower() in (".png", ".svg", ".jpg"):
+            body.append(f"<figure><img src='../{rel}' alt='{html.escape(title)}'>"
+                        f"<figcaption>{html.escape(title)}</figcaption></figure>")
+        else:
+            body.append(f"<p><a href='../{rel}'>{html.escape(title)}</a></p>")
+    return body
 
 
 def _kind_table(kind, rows, store, run_id) -> pd.DataFrame:
