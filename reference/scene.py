@@ -260,7 +260,7 @@ def _effects(raw, method, path) -> dict:
         if "model" not in table:
             raise SceneError(path, f"{where}.model", "missing required key", sorted(models))
         model = table["model"]
-        if model not in models:
+        if not isinstance(model, str) or model not in models:
             raise SceneError(path, f"{where}.model", f"unknown model {model!r}", sorted(models))
         params = {k: v for k, v in table.items() if k != "model"}
         out[name] = EffectSpec(model, MappingProxyType(

@@ -53,7 +53,7 @@ class Store:
         lines = [json.dumps(dict(r, run_id=run_id, started=started, command=command), default=float)
                  for r in rows]
         path = self.root / f"{run_id}.jsonl"
-        atomic_write(path, "\n".join(lines) + "\n")
+        atomic_write(path, "".join(line + "\n" for line in lines))
         self._index(path, lines)
         return run_id
 
@@ -80,6 +80,8 @@ class Store:
 
     def _insert(self, con, path, lines):
         for n, line in enumerate(lines):
+            if not line.strip():
+                continue
             r = json.loads(line)
             con.execute("INSERT INTO rows VALUES (?,?,?,?,?,?,?,?,?)",
                         (r["run_id"], r["kind"], r["started"], r.get("case"), r.get("engine"),

@@ -1,0 +1,33 @@
+"""The HTML report: index matrix, case pages with figures, environment footer, store."""
+import subprocess
+import sys
+
+from validate.report import build
+from validate.results import Store
+
+
+def test_quick_report_subset(tmp_path):
+    out, store = tmp_path / "rep", Store(tmp_path / "runs")
+    ids = ["mass_spring.harmonic", "mass_spring.chain"]
+    assert build(out=out, quick=True, only=ids, store=store) == 0
+    index = (out / "index.html").read_text()
+    for cid in ids:
+        assert f"cases/{cid}.html" in index
+        page = (out / "cases" / f"{cid}.html").read_text()
+        assert "revision" in page and "numpy" in page and "cores" in page  # environment footer
+    assert (out / "figures" / "mass_spring.harmonic-convergence.png").stat().st_size > 1000
+    assert (out / "figures" / "mass_spring.harmonic-workprecision.png").stat().st_size > 1000
+    assert (out / "figures" / "mass_spring.chain-stability.png").stat().st_size > 1000
+    assert "first run" in index
+    build(out=out, quick=True, only=ids, store=store)  # a second run shows the change
+    assert "unchanged" in (out / "index.html").read_text()
+    assert len(store.runs()) == 2
+
+
+def test_report_progress_lines_when_not_a_terminal(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "validate", "report", "--quick", "--case", "mass_spring.damped",
+                        "--out", str(tmp_path / "r"), "--store", str(tmp_path / "s")],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    assert "[1/1] mass_spring.damped: pass" in p.stderr
+    assert "\r" not in p.stderr, "no progress bar when stderr is not a terminal"

@@ -1,0 +1,32 @@
+"""The results store: JSONL per run, SQLite index rebuilt when missing, atomic files."""
+import json
+
+import pytest
+
+from validate.results import Store, atomic_write
+
+
+def test_record_previous_and_rebuild(tmp_path):
+    st = Store(tmp_path)
+    r1 = st.record([dict(kind="run", case="a.b", engine="reference", status="pass", checks=[])], "run")
+    r2 = st.record([dict(kind="run", case="a.b", engine="reference", status="fail", checks=[])], "run")
+    assert r1 < r2 and st.runs() == [r1, r2]
+    prev = st.previous(dict(kind="run", case="a.b", engine="reference"), r2)
+    assert prev["status"] == "pass" and prev["run_id"] == r1
+    (tmp_path / "index.sqlite").unlink()
+    assert Store(tmp_path).runs() == [r1, r2], "index rebuilt from the JSONL files"
+    lines = (tmp_path / f"{r2}.jsonl").read_text().splitlines()
+    assert json.loads(lines[0])["status"] == "fail"
+
+
+def test_atomic_write_leaves_nothing_half_written(tmp_path, monkeypatch):
+    target = tmp_path / "out.txt"
+    atomic_write(target, "old")
+
+    def fail(src, dst):
+        raise OSError("disk full")
+    monkeypatch.setattr("validate.results.os.replace", fail)
+    with pytest.raises(OSError):
+        atomic_write(target, "new and longer")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
