@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("stability", help="measured stability boundary against theory")
     common(sp, many=False)
     sp.add_argument("--engine", default="reference")
+    sp = sub.add_parser("effects", help="the effect registry (methods, tables, effects, models, parameters)")
+    sp.add_argument("--markdown", action="store_true", help="print cases/README.md")
     sp = sub.add_parser("bench", help="throughput benchmarks (measured in one run, ratios to peers)")
     sp.add_argument("name", nargs="*", help="benchmark names (default all)")
     sp.add_argument("--quick", action="store_true", help="small sizes")
@@ -191,6 +193,13 @@ def cmd_bench(args) -> int:
     return 0 if all(r["status"] == "pass" for r in rows) else 1
 
 
+def cmd_effects(args) -> int:
+    from .schema_doc import markdown
+
+    print(markdown())
+    return 0
+
+
 def cmd_report(args) -> int:
     from .report import build
 
@@ -202,7 +211,7 @@ def main(argv=None) -> int:
     try:
         return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
                 "workprecision": cmd_workprecision, "stability": cmd_stability,
-                "bench": cmd_bench, "report": cmd_report}[args.command](args)
+                "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2
