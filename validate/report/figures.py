@@ -69,7 +69,8 @@ def workprecision(rows, path, title):
 
 def stability(rows, path, title):
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
-    top = max([p["metric"] for r in rows for p in r["probes"] if p["metric"] is not None] + [1.0]) * 10
+    top = max([p["metric"] for r in rows for p in r["probes"] if p["metric"] is not None]
+              + [r["threshold"] for r in rows]) * 3  # diverged probes are drawn on this row
     for k, r in enumerate(rows):
         c = f"C{k}"
         for p in r["probes"]:
