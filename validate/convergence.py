@@ -22,8 +22,10 @@ def converge(scene, engine: str = "reference", unsafe: bool = False) -> list[dic
     rows = []
     for study in scene.convergence:
         base = scene.override(dict(study["set"]))
-        errors = [observe(study["quantity"], simulate(base.override({study["parameter"]: v}), engine, unsafe), base)
-                  for v in study["values"]]
+        errors = []
+        for v in study["values"]:
+            s = base.override({study["parameter"]: v})
+            errors.append(observe(study["quantity"], simulate(s, engine, unsafe), s))
         p, pairwise = fit_order(study["values"], errors)
         finest = errors[int(np.argmin(np.abs(study["values"])))]
         rows.append(dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
