@@ -1,0 +1,245 @@
+"""Smoothed particle hydrodynamics, chapter 10.1.1 (eqs. 10.1-10.11), weakly compressible, 2D.
+
+Particles carry mass m, density rho and pressure p; the momentum equation (10.8)
+rho Dv/Dt = -grad p + rho g + mu lap v is discretised with a kernel W (10.3-10.5,
+reference.sph_kernels), the density by summation (10.10) or the continuity equation, the
+pressure from an equation of state (Tait or linear), the pressure force by the chapter's
+gradient (10.9) or its symmetric, momentum-conserving form, and viscosity by (10.11) or
+Morris's form. Walls are dummy (Adami et al. 2012) or fixed particles. Time stepping reuses
+the chapter's integrators (reference.integrators, 10.12-10.19).
+
+Units SI. x, v (N, 2) for fluid particles only in the Trajectory; fields["rho"], fields["p"]
+(S, Nf); meta["layout"] holds the wall particles. Time-step limits (preflight): CFL
+dt < 0.25 h / (c0 + |v|max), force dt < 0.25 sqrt(h / |g|) (Monaghan 1992, ARA&A 30:543),
+viscous dt < 0.125 h^2 / nu (Morris, Fox & Zhu 1997, J. Comput. Phys. 136:214).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import effects as fx
+from . import sph_terms  # noqa: F401  (registers the effect models)
+from .integrators import EQUATION, INTEGRATORS, _start
+from .preflight import Limit
+from .schema import Field, positive
+from .sph_geometry import build_layout
+from .sph_kernels import KERNELS
+from .sph_pairs import pairs
+from .trajectory import Diverged, Trajectory
+
+METHOD = fx.method(
+    "sph", "Smoothed particle hydrodynamics (weakly compressible)", chapter="10.1.1",
+    stages=("density", "pressure", "boundary", "force"),
+    sections={
+        "geometry": {
+            "kind": Field("str", doc="layout", choices=("channel", "periodic", "tank")),
+            "dx": positive("particle spacing, m"),
+            "h_factor": positive("smoothing length h / dx", 1.3),
+            "kernel": Field("str", "cubic_spline", "smoothing kernel", tuple(k for k in KERNELS if k != "wendland_c2_1d")),
+            "width": positive("domain width (periodic length of a channel or box; tank length), m"),
+            "height": positive("domain height (channel gap L, box or tank height), m"),
+            "fluid_width": Field("float", 0.0, "tank: fluid block width (0: the whole width), m", low=0.0, low_inclusive=True),
+            "fluid_height": Field("float", 0.0, "tank: fluid block height (0: the whole height), m", low=0.0, low_inclusive=True),
+            "wall_layers": Field("int", 0, "wall particle rows (0: enough to cover the support)", low=-1),
+            "wall_velocity": Field("float", 0.0, "channel: x velocity of the top wall, m/s"),
+            "rho0": positive("reference density rho0, kg/m^3", 1000.0),
+        },
+        "initial": {
+            "velocity": Field("str", "rest", "initial velocity field", ("rest", "taylor_green")),
+            "U": Field("float", 0.0, "taylor_green: velocity amplitude, m/s"),
+            "density": Field("str", "uniform", "initial density (via the inverse EOS)",
+                             ("uniform", "hydrostatic", "taylor_green")),
+            "perturbation": Field("float", 0.0, "random displacement amplitude / dx", low=0.0, low_inclusive=True),
+            "seed": Field("int", 0, "random seed of the perturbation"),
+        },
+        "time": {
+            "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
+            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)"),
+            "t_end": positive("end time, s"),
+            "samples": Field("int", 20, "number of sample intervals", low=0),
+            "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
+        },
+    },
+)
+
+
+class State:
+    """Per-step SPH state over all N = Nf + Nw particles (fluid first): x, v (N, 2); vv (N, 2)
+    the velocity the viscous term sees (walls: their no-slip value); m, rho, p (N,); a (N, 2);
+    pair arrays i, j, dx, r, W, dW, gW; kernel, h, d, rho0, c0, g (2,), dt."""
+
+    def __init__(self, scene):
+        g = scene.geometry
+        self.kernel = KERNELS[g["kernel"]]
+        self.h, self.d, self.rho0 = g["h_factor"] * g["dx"], 2, g["rho0"]
+        layers = g["wall_layers"] or math.ceil(self.kernel.support * g["h_factor"])
+        self.layout = build_layout(dict(g, wall_layers=layers))
+        L = self.layout
+        self.nf, self.n = len(L.fluid), len(L.fluid) + len(L.walls)
+        self.is_fluid = np.arange(self.n) < self.nf
+        self.integrated = self.is_fluid.copy()
+        self.x = np.vstack([L.fluid, L.walls])
+        self.v = np.zeros_like(self.x)
+        self.v[self.nf:] = L.wall_v
+        self.vv = self.v.copy()
+        self.r_cut = self.kernel.support * self.h
+        self.w0 = float(self.kernel.w(0.0, self.h, 2))
+        self.m = np.full(self.n, self.rho0 / lattice_sum(self.kernel, self.h, g["dx"]))
+        self.rho = np.full(self.n, self.rho0)
+        self.p = np.zeros(self.n)
+        self.c0 = eos_c0(scene)
+        eff = scene.effects.get("gravity")
+        self.g = np.array([eff.params["gx"], eff.params["gy"]]) if eff else np.zeros(2)
+        self.first, self.dt, self.drho = True, 0.0, np.zeros(self.n)
+
+    def set_pairs(self):
+        self.i, self.j, self.dx, self.r = pairs(self.x, self.r_cut, self.layout.box)
+        self.W = self.kernel.w(self.r, self.h, self.d)
+        self.dW = self.kernel.dw(self.r, self.h, self.d)
+        self.gW = (self.dW / np.where(self.r > 0, self.r, 1.0))[:, None] * self.dx
+
+
+def lattice_sum(kernel, h, dx) -> float:
+    """sum_k W(|k| dx, h) over the infinite square lattice, 1/m^2: m = rho0 / this makes the
+    summed density (10.10) equal rho0 on the initial lattice."""
+    n = int(math.ceil(kernel.support * h / dx)) + 1
+    k = np.arange(-n, n + 1) * dx
+    X, Y = np.meshgrid(k, k)
+    return float(kernel.w(np.hypot(X, Y), h, 2).sum())
+
+
+def eos_c0(scene) -> float:
+    eos = scene.effects.get("eos")
+    if eos is None:
+        raise ValueError(f"{scene.path}: effects.eos: an SPH scene needs an equation of state")
+    return eos.params["c0"]
+
+
+def initial_state(scene, S):
+    """Initial fluid (x, v) (Nf, 2) and density of every particle, from [initial]."""
+    ini, g = scene.initial, scene.geometry
+    x = S.x[: S.nf].copy()
+    if ini["perturbation"] > 0:
+        rng = np.random.default_rng(ini["seed"])
+        x += ini["perturbation"] * g["dx"] * rng.uniform(-1, 1, x.shape)
+    v = np.zeros_like(x)
+    k = 2 * np.pi / g["width"]
+    U = ini["U"]
+    if ini["velocity"] == "taylor_green":
+        v[:, 0] = U * np.sin(k * x[:, 0]) * np.cos(k * x[:, 1])
+        v[:, 1] = -U * np.cos(k * x[:, 0]) * np.sin(k * x[:, 1])
+    if ini["density"] == "hydrostatic":
+        H = g["fluid_height"] or g["height"]
+        p = S.rho0 * abs(S.g[1]) * (H - x[:, 1]) + S.eos(S.rho0)
+        S.rho[: S.nf] = S.eos_inverse(p)
+    elif ini["density"] == "taylor_green":
+        p = S.rho0 * U**2 / 4 * (np.cos(2 * k * x[:, 0]) + np.cos(2 * k * x[:, 1])) + S.eos(S.rho0)
+        S.rho[: S.nf] = S.eos_inverse(p)
+    return x, v
+
+
+def limits(scene) -> dict:
+    """The three time-step limits (s) of the scene: cfl, force, viscous (absent = no limit)."""
+    g = scene.geometry
+    h = g["h_factor"] * g["dx"] * KERNELS[g["kernel"]].support / 2  # h of a support-2h kernel
+    c0 = eos_c0(scene)
+    vmax = abs(scene.initial["U"]) + abs(g["wall_velocity"])
+    out = {"cfl": 0.25 * h / (c0 + vmax)}
+    grav = scene.effects.get("gravity")
+    if grav is not None and math.hypot(grav.params["gx"], grav.params["gy"]) > 0:
+        out["force"] = 0.25 * math.sqrt(h / math.hypot(grav.params["gx"], grav.params["gy"]))
+    visc = scene.effects.get("viscosity")
+    if visc is not None:
+        nu = visc.params.get("nu") or visc.params["alpha"] * h * c0 / 8
+        out["viscous"] = 0.125 * h * h / nu
+    return out
+
+
+REASONS = {"cfl": "CFL: dt < 0.25 h / (c0 + |v|max) (Monaghan 1992)",
+           "force": "force: dt < 0.25 sqrt(h / |g|) (Monaghan 1992)",
+           "viscous": "viscous diffusion: dt < 0.125 h^2 / nu (Morris, Fox & Zhu 1997)"}
+
+
+def resolve_dt(scene) -> float:
+    dt = scene.time["dt"]
+    if dt == "auto":
+        return min(limits(scene).values()) * (1 - 1e-6)
+    if not isinstance(dt, float) or dt <= 0:
+        from .schema import SceneError
+        raise SceneError(scene.path, "time.dt", f"expected a positive number or 'auto', got {dt!r}")
+    return dt
+
+
+def preflight(scene) -> list[Limit]:
+    """One refused Limit on time.dt per time-step criterion (CFL, force, viscous), named."""
+    dt = resolve_dt(scene)
+    return [Limit("time.dt", dt, bound, f"{REASONS[k]}: bound {bound:.4g} s")
+            for k, bound in limits(scene).items()]
+
+
+def build(scene):
+    """The State with its terms built from the declared effects only, and accel(x, v)."""
+    S = State(scene)
+    S.eos = S.eos_inverse = None
+    terms = fx.build_terms(scene, S)
+    x0, v0 = initial_state(scene, S)
+    xw0, vw = S.layout.walls, S.layout.wall_v
+    nf = S.nf
+    clock = {"t": 0.0}
+
+    def accel(xf, vf):
+        S.x[:nf], S.v[:nf] = xf, vf
+        S.x[nf:] = xw0 + vw * clock["t"]
+        S.vv[:] = S.v
+        S.set_pairs()
+        S.a = np.zeros_like(S.x)
+        for t in terms:
+            t.apply(S)
+        S.first = False
+        clock["t"] += S.dt
+        return S.a[:nf].copy()
+
+    return S, terms, x0, v0, accel
+
+
+def simulate(scene) -> Trajectory:
+    t0 = time.perf_counter()
+    S, terms, x0, v0, accel = build(scene)
+    tm = scene.time
+    per = max(1, math.ceil(tm["t_end"] / tm["samples"] / resolve_dt(scene)))
+    n_steps = per * tm["samples"]
+    S.dt = dt = tm["t_end"] / n_steps
+    step = INTEGRATORS[tm["integrator"]]
+    setup = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    c = _start(x0, v0, accel, dt, tm["integrator"])
+    S_n = tm["samples"] + 1
+    xs, vs = np.empty((S_n, S.nf, 2)), np.empty((S_n, S.nf, 2))
+    rho, p = np.empty((S_n, S.nf)), np.empty((S_n, S.nf))
+    xs[0], vs[0], rho[0], p[0] = c.x, c.v, S.rho[: S.nf], S.p[: S.nf]
+    vlim = tm["max_mach"] * S.c0
+    for n in range(1, n_steps + 1):
+        c = step(c, accel, dt)
+        if n % per == 0 or n % 16 == 0:
+            vmax = np.sqrt((c.v * c.v).sum(1)).max() if S.nf else 0.0
+            if not (np.isfinite(c.x).all() and np.isfinite(vmax)):
+                raise Diverged(n, n * dt, "non-finite positions or velocities")
+            if vmax > vlim:
+                raise Diverged(n, n * dt, f"max |v| = {vmax:.3g} m/s exceeds {tm['max_mach']:g} c0 "
+                               f"= {vlim:.3g} m/s (weak compressibility lost)")
+        if n % per == 0:
+            k = n // per
+            xs[k], vs[k], rho[k], p[k] = c.x, c.v, S.rho[: S.nf], S.p[: S.nf]
+    run_s = time.perf_counter() - t1
+    t = np.arange(S_n) * per * dt
+    ke = 0.5 * (S.m[: S.nf] * (vs * vs).sum(-1)).sum(-1)
+    return Trajectory(t, xs, vs, None, fields=dict(rho=rho, p=p, ke=ke),
+                      meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, n_fluid=S.nf,
+                                n_wall=S.n - S.nf, walls=S.layout.walls, mass=float(S.m[0]),
+                                h=S.h, dx=scene.geometry["dx"], kernel=scene.geometry["kernel"],
+                                integrator=f"{tm['integrator']} (eq. {EQUATION[tm['integrator']]})",
+                                terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in terms],
+                                particle_steps=n_steps * S.nf))

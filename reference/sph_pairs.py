@@ -1,0 +1,51 @@
+"""Pair lists for SPH: every pair closer than the kernel support, with periodic images.
+
+ONE function, so the search can be swapped for the chapter's O(N) cell sort (10.2.5,
+reference/neighbors.py) later without touching the SPH terms. For now scipy's cKDTree
+(query_pairs; boxsize gives the torus, 0 marks a non-periodic axis).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def pairs(x, r_cut, box=None):
+    """Unique pairs i < j with |x_i - x_j| < r_cut (minimum image on periodic axes).
+
+    x: (N, d) positions, m; box: (d,) periodic lengths, 0 on non-periodic axes (or None).
+    Returns i, j (P,) int, dx (P, d) = x_i - x_j (wrapped), r (P,) distances, m.
+    A periodic length must exceed 2 r_cut (one image per pair).
+    """
+    x = np.asarray(x, float)
+    if box is None or not np.any(box):
+        tree = cKDTree(x)
+        box = None
+    else:
+        box = np.asarray(box, float)
+        per = box > 0
+        if np.any(box[per] <= 2 * r_cut):
+            raise ValueError(f"periodic length {box[per].min():g} m must exceed 2 r_cut = {2 * r_cut:g} m")
+        xw = x.copy()
+        xw[:, per] = np.mod(xw[:, per], box[per])
+        xw[:, per] = np.where(xw[:, per] >= box[per], 0.0, xw[:, per])  # mod can round up to L
+        tree = cKDTree(xw, boxsize=box)
+    ij = tree.query_pairs(r_cut * (1 - 1e-12), output_type="ndarray")
+    i, j = ij[:, 0], ij[:, 1]
+    dx = x[i] - x[j]
+    if box is not None:
+        dx[:, per] -= box[per] * np.round(dx[:, per] / box[per])
+    return i, j, dx, np.sqrt((dx * dx).sum(1))
+
+
+def brute_pairs(x, r_cut, box=None):
+    """All-pairs O(N^2) reference for `pairs` (tests only)."""
+    x = np.asarray(x, float)
+    d = x[:, None, :] - x[None, :, :]
+    if box is not None:
+        box = np.asarray(box, float)
+        per = box > 0
+        d[..., per] -= box[per] * np.round(d[..., per] / box[per])
+    r = np.sqrt((d * d).sum(-1))
+    i, j = np.nonzero(np.triu(r < r_cut * (1 - 1e-12), 1))
+    return i, j, d[i, j], r[i, j]

@@ -1,0 +1,216 @@
+"""Observables of SPH runs (reference.sph and the LAMMPS / PySPH peers: fluid x, v (S, N, 2),
+fields["p"] (S, N) where the engine provides them)."""
+from __future__ import annotations
+
+import numpy as np
+
+from reference.sph_kernels import KERNELS
+from reference.sph_pairs import pairs
+from ..analytic import SOLUTIONS
+from ..analytic import sph as an
+from . import observable
+
+M = "sph"
+
+
+def _solution(scene):
+    name = scene.analytic["solution"]
+    if name is None:
+        raise ValueError(f"{scene.path}: analytic.solution: this observable needs a reference solution")
+    return SOLUTIONS.get_fn(name)
+
+
+def _scale(scene):
+    """Velocity scale of a channel flow: F L^2 / (8 nu) (Poiseuille) or the wall speed (Couette)."""
+    g = scene.geometry
+    if g["wall_velocity"]:
+        return abs(g["wall_velocity"])
+    F = scene.effects["gravity"].params["gx"]
+    return abs(F) * g["height"] ** 2 / (8 * scene.effects["viscosity"].params["nu"])
+
+
+@observable("profile_error", method=M)
+def profile_error(traj, scene) -> float:
+    """max over samples t > 0 and particles of |v_x - v_x,series(y, t)| / v_scale (channel flows)."""
+    ref = _solution(scene)(scene, traj.t, y=traj.x[..., 1])
+    err = np.abs(traj.v[1:, :, 0] - ref[1:, :, 0]).max()
+    return float(err / _scale(scene))
+
+
+@observable("profile_error_final", method=M)
+def profile_error_final(traj, scene) -> float:
+    """As profile_error, at the last sample only."""
+    ref = _solution(scene)(scene, traj.t[-1:], y=traj.x[-1:, :, 1])
+    return float(np.abs(traj.v[-1, :, 0] - ref[0, :, 0]).max() / _scale(scene))
+
+
+@observable("centreline_ratio", method=M)
+def centreline_ratio(traj, scene) -> float:
+    """v_x at the last sample, mean over the particles nearest mid-channel, over F L^2/(8 nu)."""
+    y = traj.x[-1, :, 1]
+    mid = np.abs(y - scene.geometry["height"] / 2)
+    near = mid <= mid.min() + 1e-9 * scene.geometry["height"]
+    return float(traj.v[-1, near, 0].mean() / _scale(scene))
+
+
+@observable("hydrostatic_pressure_error", method=M)
+def hydrostatic_pressure_error(traj, scene) -> float:
+    """RMS over fluid particles of p - rho0 |g| (H - y) at the last sample, over rho0 |g| H."""
+    p, y = traj.fields["p"][-1], traj.x[-1, :, 1]
+    g = scene.geometry
+    H = g["fluid_height"] or g["height"]
+    scale = g["rho0"] * abs(scene.effects["gravity"].params["gy"]) * H
+    return float(np.sqrt(np.mean((p - an.hydrostatic_pressure(scene, y)) ** 2)) / scale)
+
+
+@observable("spurious_velocity", method=M)
+def spurious_velocity(traj, scene) -> float:
+    """max over samples and fluid particles of |v| / sqrt(|g| H): a column at rest stays at rest."""
+    g = scene.geometry
+    H = g["fluid_height"] or g["height"]
+    scale = np.sqrt(abs(scene.effects["gravity"].params["gy"]) * H)
+    return float(np.sqrt((traj.v**2).sum(-1)).max() / scale)
+
+
+def front(traj, scene):
+    """(T, Z): surge front Z = (max_i x_i + dx/2) / a against T = t sqrt(2 |g| / a)."""
+    g = scene.geometry
+    a = g["fluid_width"]
+    gy = abs(scene.effects["gravity"].params["gy"])
+    Z = (traj.x[..., 0].max(-1) + _dx(traj, scene) / 2) / a
+    return traj.t * np.sqrt(2 * gy / a), Z
+
+
+@observable("front_deviation", method=M)
+def front_deviation(traj, scene) -> float:
+    """Mean |Z_sim(T_k) - Z_k| / Z_k over the Martin & Moyce 1952 points (a = 2.25 in) with T_k
+    inside the run and Z_k inside the tank (Z_sim linearly interpolated in T)."""
+    T, Z = front(traj, scene)
+    Te, Ze = an.martin_moyce(2.25)
+    tank = scene.geometry["width"] / scene.geometry["fluid_width"]
+    keep = (Te <= T[-1]) & (Ze < tank - 0.25)
+    if keep.sum() < 3:
+        raise ValueError(f"{scene.path}: front_deviation: fewer than 3 experimental points in the run")
+    Zs = np.interp(Te[keep], T, Z)
+    return float(np.mean(np.abs(Zs - Ze[keep]) / Ze[keep]))
+
+
+@observable("ke_decay_rate_error", method=M)
+def ke_decay_rate_error(traj, scene) -> float:
+    """|fitted - analytic| / analytic decay rate of the kinetic energy (log-linear least squares
+    over the samples after the first tenth of the run, which holds the acoustic start-up)."""
+    ke = 0.5 * (traj.v**2).sum((-2, -1))
+    keep = traj.t >= 0.1 * traj.t[-1]
+    rate = -np.polyfit(traj.t[keep], np.log(ke[keep]), 1)[0]
+    exact = an.taylor_green_decay_rate(scene)
+    return float(abs(rate - exact) / exact)
+
+
+@observable("velocity_field_error", method=M)
+def velocity_field_error(traj, scene) -> float:
+    """max over samples of RMS |v - v_exact(x, t)| / (U e^{-2 nu k^2 t}) (Taylor-Green)."""
+    ref = _solution(scene)(scene, traj.t, x=traj.x)
+    amp = np.sqrt((ref**2).sum(-1).mean(-1) * 2)  # RMS of the exact field = amplitude / sqrt(2)
+    err = np.sqrt(((traj.v - ref) ** 2).sum(-1).mean(-1))
+    return float((err[1:] / amp[1:]).max())
+
+
+@observable("max_mach", method=M)
+def max_mach(traj, scene) -> float:
+    """max over samples and particles of |v| / c0: the stability criterion of an at-rest lattice."""
+    c0 = scene.effects["eos"].params["c0"]
+    return float(np.sqrt((traj.v**2).sum(-1)).max() / c0)
+
+
+@observable("min_spacing", method=M)
+def min_spacing(traj, scene) -> float:
+    """min over samples of the nearest-neighbour distance / dx (clumping: tensile instability)."""
+    from scipy.spatial import cKDTree
+    g = scene.geometry
+    box = np.array([g["width"], g["height"]]) if g["kind"] == "periodic" else None
+    out = np.inf
+    for x in traj.x:
+        xx = np.mod(x, box) if box is not None else x
+        d, _ = cKDTree(xx, boxsize=box).query(xx, k=2)
+        out = min(out, d[:, 1].min())
+    return float(out / _dx(traj, scene))
+
+
+@observable("momentum_drift", method=M)
+def momentum_drift(traj, scene) -> float:
+    """max_t |sum_i v_i(t) - sum_i v_i(0)| / (N max(U, c0 * 1e-3)): total momentum (equal
+    masses) of a periodic box without walls or body force; round-off for the symmetric form."""
+    P = traj.v.sum(1)
+    scale = len(traj.x[0]) * max(abs(scene.initial["U"]), 1e-3 * scene.effects["eos"].params["c0"])
+    return float(np.abs(P - P[0]).max() / scale)
+
+
+# --- kernel interpolation (10.3-10.5) on the initial lattice --------------------------------
+
+def _dx(traj, scene):
+    """The particle spacing of the run (a convergence study passes the base scene, not the swept one)."""
+    return traj.meta.get("dx", scene.geometry["dx"])
+
+
+def _interp_setup(traj, scene):
+    g = scene.geometry
+    K = KERNELS[traj.meta.get("kernel", g["kernel"])]
+    h = traj.meta.get("h", g["h_factor"] * g["dx"])
+    box = np.array([g["width"], g["height"]])
+    x = traj.x[0]
+    i, j, dx, r = pairs(x, K.support * h, box)
+    rho = traj.fields["rho"][0]
+    V = traj.meta["mass"] / rho
+    return K, h, x, i, j, dx, r, V, box
+
+
+def _field(x, box):
+    k = 2 * np.pi / box
+    f = np.sin(k[0] * x[:, 0]) * np.cos(k[1] * x[:, 1])
+    grad = np.column_stack([k[0] * np.cos(k[0] * x[:, 0]) * np.cos(k[1] * x[:, 1]),
+                            -k[1] * np.sin(k[0] * x[:, 0]) * np.sin(k[1] * x[:, 1])])
+    return f, grad
+
+
+@observable("interpolation_error", method=M)
+def interpolation_error(traj, scene) -> float:
+    """max_i |sum_j V_j f_j W_ij - f_i| / max|f|, eq. (10.4), f = sin(kx x) cos(ky y), V = m/rho."""
+    K, h, x, i, j, dx, r, V, box = _interp_setup(traj, scene)
+    f, _ = _field(x, box)
+    W = K.w(r, h, 2)
+    n = len(x)
+    fi = V * f * K.w(0.0, h, 2) + np.bincount(i, V[j] * f[j] * W, n) + np.bincount(j, V[i] * f[i] * W, n)
+    return float(np.abs(fi - f).max() / np.abs(f).max())
+
+
+@observable("gradient_error", method=M)
+def gradient_error(traj, scene) -> float:
+    """max_i |sum_j V_j f_j grad_i W_ij - grad f_i| / max|grad f|, eq. (10.5)."""
+    K, h, x, i, j, dx, r, V, box = _interp_setup(traj, scene)
+    f, grad = _field(x, box)
+    gW = (K.dw(r, h, 2) / r)[:, None] * dx
+    n = len(x)
+    g = np.column_stack([np.bincount(i, V[j] * f[j] * gW[:, k], n) - np.bincount(j, V[i] * f[i] * gW[:, k], n)
+                         for k in range(2)])
+    return float(np.abs(g - grad).max() / np.abs(grad).max())
+
+
+@observable("partition_of_unity_error", method=M)
+def partition_of_unity_error(traj, scene) -> float:
+    """max_i |sum_j V_j W_ij - 1| with V = m / rho and rho by summation (10.10): round-off."""
+    K, h, x, i, j, dx, r, V, box = _interp_setup(traj, scene)
+    W = K.w(r, h, 2)
+    n = len(x)
+    s = V * K.w(0.0, h, 2) + np.bincount(i, V[j] * W, n) + np.bincount(j, V[i] * W, n)
+    return float(np.abs(s - 1).max())
+
+
+@observable("gradient_consistency_error", method=M)
+def gradient_consistency_error(traj, scene) -> float:
+    """max_i |sum_j V_j grad_i W_ij| * h on the regular lattice: zero by symmetry (round-off)."""
+    K, h, x, i, j, dx, r, V, box = _interp_setup(traj, scene)
+    gW = (K.dw(r, h, 2) / r)[:, None] * dx
+    n = len(x)
+    g = np.column_stack([np.bincount(i, V[j] * gW[:, k], n) - np.bincount(j, V[i] * gW[:, k], n)
+                         for k in range(2)])
+    return float(np.abs(g).max() * h)
