@@ -73,11 +73,11 @@ def spurious_velocity(traj, scene) -> float:
 
 
 def front(traj, scene):
-    """(T, Z): surge front Z = (max_i x_i + dx/2) / a against T = t sqrt(2 |g| / a)."""
+    """(T, Z): surge front Z = max_i x_i / a against T = t sqrt(2 |g| / a)."""
     g = scene.geometry
     a = g["fluid_width"]
     gy = abs(scene.effects["gravity"].params["gy"])
-    Z = (traj.x[..., 0].max(-1) + _dx(traj, scene) / 2) / a
+    Z = traj.x[..., 0].max(-1) / a  # the leading particle centre, as PySPH examples/dam_break_2d.py
     return traj.t * np.sqrt(2 * gy / a), Z
 
 
