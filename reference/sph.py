@@ -87,6 +87,7 @@ class State:
         self.vv = self.v.copy()
         self.r_cut = self.kernel.support * self.h
         self.w0 = float(self.kernel.w(0.0, self.h, 2))
+        self.w_dx = float(self.kernel.w(g["dx"], self.h, 2))
         self.m = np.full(self.n, self.rho0 / lattice_sum(self.kernel, self.h, g["dx"]))
         self.rho = np.full(self.n, self.rho0)
         self.p = np.zeros(self.n)
@@ -209,32 +210,40 @@ def simulate(scene) -> Trajectory:
     t0 = time.perf_counter()
     S, terms, x0, v0, accel = build(scene)
     tm = scene.time
-    per = max(1, math.ceil(tm["t_end"] / tm["samples"] / resolve_dt(scene)))
-    n_steps = per * tm["samples"]
-    S.dt = dt = tm["t_end"] / n_steps
+    if tm["dt"] == "auto":  # shrink dt so that the samples fall exactly on t_end k / samples
+        per = max(1, math.ceil(tm["t_end"] / tm["samples"] / resolve_dt(scene)))
+        n_steps = per * tm["samples"]
+        dt = tm["t_end"] / n_steps
+    else:  # an explicit dt is used as given (stability scans): samples every `per` steps and last
+        dt = resolve_dt(scene)
+        n_steps = max(1, math.ceil(tm["t_end"] / dt - 1e-9))
+        per = max(1, n_steps // tm["samples"])
+    S.dt = dt
     step = INTEGRATORS[tm["integrator"]]
     setup = time.perf_counter() - t0
     t1 = time.perf_counter()
     c = _start(x0, v0, accel, dt, tm["integrator"])
-    S_n = tm["samples"] + 1
+    idx = sorted(set(range(0, n_steps + 1, per)) | {n_steps})
+    slot = {n: k for k, n in enumerate(idx)}
+    S_n = len(idx)
     xs, vs = np.empty((S_n, S.nf, 2)), np.empty((S_n, S.nf, 2))
     rho, p = np.empty((S_n, S.nf)), np.empty((S_n, S.nf))
     xs[0], vs[0], rho[0], p[0] = c.x, c.v, S.rho[: S.nf], S.p[: S.nf]
     vlim = tm["max_mach"] * S.c0
     for n in range(1, n_steps + 1):
         c = step(c, accel, dt)
-        if n % per == 0 or n % 16 == 0:
+        if n in slot or n % 16 == 0:
             vmax = np.sqrt((c.v * c.v).sum(1)).max() if S.nf else 0.0
             if not (np.isfinite(c.x).all() and np.isfinite(vmax)):
                 raise Diverged(n, n * dt, "non-finite positions or velocities")
             if vmax > vlim:
                 raise Diverged(n, n * dt, f"max |v| = {vmax:.3g} m/s exceeds {tm['max_mach']:g} c0 "
                                f"= {vlim:.3g} m/s (weak compressibility lost)")
-        if n % per == 0:
-            k = n // per
+        if n in slot:
+            k = slot[n]
             xs[k], vs[k], rho[k], p[k] = c.x, c.v, S.rho[: S.nf], S.p[: S.nf]
     run_s = time.perf_counter() - t1
-    t = np.arange(S_n) * per * dt
+    t = np.asarray(idx, float) * dt
     ke = 0.5 * (S.m[: S.nf] * (vs * vs).sum(-1)).sum(-1)
     return Trajectory(t, xs, vs, None, fields=dict(rho=rho, p=p, ke=ke),
                       meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, n_fluid=S.nf,

@@ -207,3 +207,21 @@ def gravity(p, S):
     def apply(S):
         S.a += g
     return dict(apply=apply, g=g)
+
+
+@fx.term(M, "tensile", "artificial_stress", stage="force", needs=("pairs",),
+         params={"epsilon": positive("stress factor epsilon", 0.2),
+                 "n": positive("exponent n of f = W(r) / W(dx)", 4.0)})
+def artificial_stress(p, S):
+    """Monaghan 2000 (J. Comput. Phys. 159:290) artificial stress against the tensile
+    instability, fluid form of Gray, Monaghan & Swift 2001 (CMAME 190:6641):
+    a_i -= sum_j m_j (R_i + R_j) f_ij^n grad_i W_ij, R = epsilon |p| / rho^2 where p < 0
+    (else 0), f_ij = W(r_ij) / W(dx): a short-range repulsion only between particles in tension."""
+    eps, n = p["epsilon"], p["n"]
+
+    def apply(S):
+        R = np.where(S.p < 0, eps * np.abs(S.p) / S.rho**2, 0.0)
+        f = (S.W / S.w_dx) ** n
+        F = ((R[S.i] + R[S.j]) * f)[:, None] * S.gW
+        S.a -= scatter(S, S.m[S.j, None] * F, -S.m[S.i, None] * F)
+    return dict(apply=apply)
