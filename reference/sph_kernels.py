@@ -12,6 +12,7 @@ them against quadrature to round-off.
 - cubic_spline: Monaghan & Lattanzio 1985 (A&A 149:135), Monaghan 1992 (ARA&A 30:543), support 2h.
 - wendland_c2: Wendland 1995 (Adv. Comput. Math. 4:389); Dehnen & Aly 2012 (MNRAS 425:1068),
   support 2h, free of the pairing instability.
+- lucy: Lucy 1977 (Astron. J. 82:1013), support h: the kernel of LAMMPS's SPH package.
 - poly6, spiky, viscosity: Mueller, Charypar & Gross 2003 (SCA '03, "Particle-based fluid
   simulation for interactive applications"), support h: poly6 for density, the spiky gradient
   for pressure, the viscosity kernel's Laplacian (45/(pi h^6) (h - r) in 3D, 40/(pi h^5) (h - r)
@@ -99,6 +100,18 @@ def _spiky_dd(q):
     return 6 * np.clip(1 - q, 0.0, None)
 
 
+def _lucy(q):
+    return np.where(q < 1, (1 + 3 * q) * np.clip(1 - q, 0.0, None) ** 3, 0.0)
+
+
+def _lucy_d(q):
+    return -12 * q * np.clip(1 - q, 0.0, None) ** 2
+
+
+def _lucy_dd(q):
+    return np.clip(1 - q, 0.0, None) * (36 * q - 12)
+
+
 def _visc(q):
     with np.errstate(divide="ignore"):
         return np.where(q < 1, -0.5 * q**3 + q**2 + 0.5 / q - 1, 0.0)
@@ -160,6 +173,8 @@ KERNELS = {
                     _poly6, _poly6_d, _poly6_dd, ref="Mueller, Charypar & Gross 2003"),
     "spiky": Kernel("spiky", 1.0, {1: 2.0, 2: 10 / PI, 3: 15 / PI},
                     _spiky, _spiky_d, _spiky_dd, ref="Mueller, Charypar & Gross 2003"),
+    "lucy": Kernel("lucy", 1.0, {1: 5 / 4, 2: 5 / PI, 3: 105 / (16 * PI)}, _lucy, _lucy_d, _lucy_dd,
+                   ref="Lucy 1977, Astron. J. 82:1013; LAMMPS SPH package (support h = cutoff)"),
     "viscosity": Kernel("viscosity", 1.0, {2: 10 / (3 * PI), 3: 15 / (2 * PI)},
                         _visc, _visc_d, None, lap_sigma={2: 40 / PI, 3: 45 / PI},
                         ref="Mueller, Charypar & Gross 2003"),

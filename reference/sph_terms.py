@@ -191,7 +191,7 @@ def artificial_viscosity(p, S):
     def apply(S):
         vx = ((S.vv[S.i] - S.vv[S.j]) * S.dx).sum(1)
         mu = np.where(vx < 0, S.h * vx / (S.r**2 + 0.01 * S.h**2), 0.0)
-        pi = -alpha * S.c0 * S.h * mu / (0.5 * (S.rho[S.i] + S.rho[S.j]))
+        pi = -alpha * S.c0 * mu / (0.5 * (S.rho[S.i] + S.rho[S.j]))
         f = pi[:, None] * S.gW
         S.a -= scatter(S, S.m[S.j, None] * f, -S.m[S.i, None] * f)
     return dict(apply=apply)

@@ -1,0 +1,163 @@
+"""SPH scenes -> LAMMPS (SPH package: atom_style sph, pair sph/taitwater, fix sph,
+fix sph/stationary), run in a child process through lammps_core.
+
+LAMMPS's SPH has one kernel (Lucy, support = the pair cutoff), the Tait EOS with gamma = 7,
+the symmetric pressure force, Monaghan's artificial viscosity with mu = H v.x / (r^2 + 0.01 H^2)
+(H the cutoff) and the continuity density (drho) integrated by fix sph; walls are fixed
+particles whose density is integrated too (fix sph/stationary). Source: src/SPH/
+pair_sph_taitwater.cpp (LAMMPS-NOTES.md). What the translation substitutes is recorded in
+traj.meta["notes"]: the Lucy kernel with H = support * h of the scene's kernel, fixed wall
+particles for dummy walls, no background pressure.
+
+Supported: tank and periodic scenes with eos = tait (gamma 7, p_background 0), density =
+continuity, pressure = symmetric, viscosity = artificial, optional gravity, walls fixed or
+dummy. Anything else is n/a with the reason.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from reference.trajectory import Trajectory
+from ..results import atomic_write
+from .child import EngineError
+from .lammps_core import NAN_GUARD, run_script
+
+def num(v) -> str:
+    """A float as LAMMPS reads it back exactly (repr of a Python float)."""
+    return repr(float(v))
+
+
+REPORTS = Path(__file__).resolve().parents[2] / "reports" / "lammps"
+
+
+def supports(scene):
+    e, g = scene.effects, scene.geometry
+    need = {"eos": "tait", "density": "continuity", "pressure": "symmetric", "viscosity": "artificial"}
+    for eff, model in need.items():
+        if eff not in e or e[eff].model != model:
+            have = e[eff].model if eff in e else "none"
+            return f"LAMMPS sph/taitwater needs effects.{eff} = {model!r} (scene: {have!r})"
+    if e["eos"].params["gamma"] != 7.0 or e["eos"].params["p_background"] != 0.0:
+        return "LAMMPS sph/taitwater fixes gamma = 7 and has no background pressure"
+    extra = set(e) - set(need) - {"gravity", "walls"}
+    if extra:
+        return f"no LAMMPS SPH equivalent of effects {sorted(extra)}"
+    if g["kind"] == "channel":
+        return "moving-wall channels are not translated (fix sph/stationary walls cannot move)"
+    if scene.initial["velocity"] != "rest":
+        return "only flows started at rest are translated"
+    return None
+
+
+def build_script(scene):
+    """(commands, fluid count, dt, steps per chunk, chunks, notes) for the scene."""
+    from reference import sph
+    S, _, x0, v0, _ = sph.build(scene)
+    g, tm = scene.geometry, scene.time
+    H = S.r_cut  # Lucy support = the scene kernel's support radius
+    c0, alpha = scene.effects["eos"].params["c0"], scene.effects["viscosity"].params["alpha"]
+    dt = sph.resolve_dt(scene)
+    per = max(1, int(np.ceil(tm["t_end"] / tm["samples"] / dt)))
+    dt = tm["t_end"] / (per * tm["samples"])
+    walls = S.layout.walls
+    pts = np.vstack([x0, walls])
+    lo, hi = pts.min(0) - 2 * H, pts.max(0) + 2 * H
+    per_box = S.layout.box > 0
+    if g["kind"] == "periodic":
+        lo, hi = np.zeros(2), S.layout.box
+    bnd = " ".join("p" if p else "f" for p in per_box)
+    m = S.m[0]
+    rho = np.concatenate([S.rho[: S.nf], np.full(len(walls), S.rho0)])
+    cmds = ["units si", "dimension 2", f"boundary {bnd} p", "atom_style sph", "atom_modify map array",
+            "comm_modify vel yes", "newton on",
+            f"region box block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(-H)} {num(H)}",
+            "create_box 2 box", f"mass 1 {num(m)}", f"mass 2 {num(m)}"]
+    for k, (x, y) in enumerate(pts):
+        cmds.append(f"create_atoms {1 if k < len(x0) else 2} single {num(x)} {num(y)} 0.0")
+    for k, r in enumerate(rho):
+        cmds.append(f"set atom {k + 1} sph/rho {num(r)}")
+    cmds += ["group fluid type 1", "group walls type 2",
+             "pair_style sph/taitwater",
+             f"pair_coeff * * {num(S.rho0)} {num(c0)} {num(alpha)} {num(H)}",
+             "fix integrate fluid sph", "fix stationary walls sph/stationary"]
+    if "gravity" in scene.effects:
+        gp = scene.effects["gravity"].params
+        gn = float(np.hypot(gp["gx"], gp["gy"]))
+        if gn > 0:
+            cmds.append(f"fix grav fluid gravity {num(gn)} vector {num(gp['gx'] / gn)} {num(gp['gy'] / gn)} 0.0")
+    cmds += ["fix e2d all enforce2d", f"timestep {num(dt)}", f"neighbor {num(0.3 * H)} bin",
+             "neigh_modify every 1 delay 0 check yes"] + NAN_GUARD
+    notes = [f"LAMMPS sph/taitwater: Lucy kernel with support H = {H:.4g} m (the scene's kernel support); "
+             "Tait gamma = 7; Monaghan viscosity with H in mu",
+             "walls: fixed particles (fix sph/stationary, density integrated) in place of "
+             f"{scene.effects['walls'].model if 'walls' in scene.effects else 'no'} walls"]
+    return cmds, len(x0), dt, per, tm["samples"], notes
+
+
+def run(scene) -> Trajectory:
+    cmds, nf, dt, per, chunks, notes = build_script(scene)
+    path = REPORTS / f"{scene.id}.in"
+    text = "\n".join(cmds + [f"run {per}  # x {chunks} chunks (pre no post no after the first)"]) + "\n"
+    try:
+        atomic_write(path, text.encode())
+        notes.append(f"input: {path}")
+    except OSError as e:  # the input is a record, not a requirement
+        notes.append(f"input not saved ({e})")
+    import time
+    t0 = time.perf_counter()
+    out = run_script(cmds, chunks, per, {"x": ("x", 3), "v": ("v", 3), "rho": ("rho", 1)}, timeout=900)
+    run_s = time.perf_counter() - t0
+    x, v, rho = out["x"][:, :nf, :2], out["v"][:, :nf, :2], out["rho"][:, :nf, 0]
+    if not np.isfinite(x).all():
+        raise EngineError("LAMMPS returned non-finite positions")
+    from reference.sph import State
+    S = State(scene)
+    c0 = scene.effects["eos"].params["c0"]
+    B = S.rho0 * c0**2 / 7.0
+    p = B * ((rho / S.rho0) ** 7 - 1)
+    t = np.arange(chunks + 1) * per * dt
+    return Trajectory(t, x, v, None, fields=dict(rho=rho, p=p),
+                      meta=dict(engine="lammps", steps=per * chunks, dt=dt, run_s=run_s, setup_s=0.0,
+                                notes=notes, input=str(path), dx=scene.geometry["dx"],
+                                particle_steps=per * chunks * nf, n_fluid=nf))
+
+
+# --- a single evaluation, for the tight comparison -------------------------------------------
+
+def _single_in_child(cmds, rho, vel):
+    from .lammps_core import open_lammps
+    lmp = open_lammps()
+    try:
+        for c in cmds:
+            lmp.command(c)
+        n = len(rho)
+        for k in range(n):
+            lmp.command(f"set atom {k + 1} sph/rho {num(rho[k])}")
+        for k in range(n):
+            lmp.command(f"set atom {k + 1} vx {num(vel[k][0])} vy {num(vel[k][1])}")
+        # setup sets vest = v on owned atoms only AFTER the ghosts were communicated: a second
+        # run 0 sends the now-correct vest to the ghosts (periodic images) before the forces
+        lmp.command("run 0")
+        lmp.command("run 0")
+        f = np.array(lmp.gather("f", 1, 3), float).reshape(-1, 3)
+        drho = np.array(lmp.gather("drho", 1, 1), float)
+        return f, drho
+    finally:
+        lmp.close()
+
+
+def single_evaluation(x, v, rho, m, rho0, c0, alpha, H, box):
+    """LAMMPS forces (N, 2) and drho/dt (N,) for given 2D periodic positions, velocities and
+    densities with pair sph/taitwater (one `run 0`), in a child process."""
+    from .child import run_isolated
+    cmds = ["units si", "dimension 2", "boundary p p p", "atom_style sph", "atom_modify map array",
+            "comm_modify vel yes", "newton on",
+            f"region box block 0 {num(box[0])} 0 {num(box[1])} {num(-H)} {num(H)}", "create_box 1 box", f"mass 1 {num(m)}"]
+    cmds += [f"create_atoms 1 single {num(a)} {num(b)} 0.0" for a, b in np.mod(x, box)]
+    cmds += ["pair_style sph/taitwater", f"pair_coeff * * {num(rho0)} {num(c0)} {num(alpha)} {num(H)}",
+             "fix integrate all sph", "fix e2d all enforce2d", "timestep 1e-9"]
+    f, drho = run_isolated(_single_in_child, cmds, [float(r) for r in rho],
+                           [[float(a), float(b)] for a, b in v], timeout=300)
+    return f[:, :2], drho
