@@ -69,7 +69,12 @@ def build_script(scene):
         lo, hi = np.zeros(2), S.layout.box
     bnd = " ".join("p" if p else "f" for p in per_box)
     m = S.m[0]
-    rho = np.concatenate([S.rho[: S.nf], np.full(len(walls), S.rho0)])
+    rho_w = np.full(len(walls), S.rho0)
+    if scene.initial["density"] == "hydrostatic" and len(walls):
+        # fixed walls start in hydrostatic balance too (their density is integrated, not extrapolated)
+        Hf = g["fluid_height"] or g["height"]
+        rho_w = S.eos_inverse(S.rho0 * abs(S.g[1]) * np.clip(Hf - walls[:, 1], 0.0, None))
+    rho = np.concatenate([S.rho[: S.nf], rho_w])
     cmds = ["units si", "dimension 2", f"boundary {bnd} p", "atom_style sph", "atom_modify map array",
             "comm_modify vel yes", "newton on",
             f"region box block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(-H)} {num(H)}",
