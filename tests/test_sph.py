@@ -1,0 +1,159 @@
+"""SPH reference (reference.sph*): kernels, pair search, declared terms, conservation, pre-flight,
+divergence, and the analytic series. The cases themselves run in tests/test_cases.py."""
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from reference import effects as fx
+from reference import scene as sm
+from reference import sph
+from reference.sph_kernels import KERNELS
+from reference.sph_pairs import brute_pairs, pairs
+from reference.trajectory import Diverged
+from validate import cases
+from validate.analytic import sph as an
+from validate.observables import observe
+from validate.runner import run_case
+
+SURFACE = {1: lambda r: 2.0, 2: lambda r: 2 * np.pi * r, 3: lambda r: 4 * np.pi * r * r}
+
+
+@pytest.mark.parametrize("name", sorted(KERNELS))
+def test_kernel_normalisation_10_3(name):
+    """int W dV = 1 (10.3) with the published sigma_d, every kernel and dimension, to round-off."""
+    K = KERNELS[name]
+    for d in K.sigma:
+        total = quad(lambda r: K.w(r, 0.7, d) * SURFACE[d](r), 0, K.support * 0.7, limit=200)[0]
+        assert abs(total - 1) < 1e-10, f"{name} {d}D: int W = {total!r}, expected 1"
+
+
+@pytest.mark.parametrize("name", [k for k in sorted(KERNELS) if KERNELS[k].ddf is not None])
+def test_kernel_derivatives_against_finite_differences(name):
+    """dW/dr and the radial Laplacian agree with central differences of W (2D, or 1D)."""
+    K, h = KERNELS[name], 0.5
+    d = 2 if 2 in K.sigma else 1
+    r = np.linspace(0.05, 0.98 * K.support * h, 37)
+    r = r[np.abs(r / h - 1) > 0.02]  # the cubic spline's second derivative jumps at q = 1
+    e = 1e-5
+    dw = (K.w(r + e, h, d) - K.w(r - e, h, d)) / (2 * e)
+    assert np.allclose(K.dw(r, h, d), dw, rtol=1e-6, atol=1e-8 * np.abs(dw).max())
+    d2 = (K.w(r + e, h, d) - 2 * K.w(r, h, d) + K.w(r - e, h, d)) / e**2
+    lap = d2 + (d - 1) / r * dw
+    assert np.allclose(K.lap(r, h, d), lap, rtol=1e-4, atol=1e-5 * np.abs(lap).max())
+
+
+def test_mueller_viscosity_laplacian_second_moment():
+    """int r^2 lap W dV = 2d for Mueller's viscosity-kernel Laplacian: (10.11) reproduces lap v."""
+    K = KERNELS["viscosity"]
+    for d in (2, 3):
+        m2 = quad(lambda r: r * r * K.lap(r, 1.0, d) * SURFACE[d](r), 0, 1)[0]
+        assert abs(m2 - 2 * d) < 1e-12, f"{d}D second moment {m2}, expected {2 * d}"
+
+
+@pytest.mark.parametrize("box", [None, np.array([1.0, 0.0]), np.array([1.0, 1.5])])
+def test_pairs_match_all_pairs(box):
+    rng = np.random.default_rng(4)
+    x = rng.random((300, 2)) * [1.0, 1.5] - [0.0, 0.2 if box is not None and box[1] == 0 else 0.0]
+    i, j, dx, r = pairs(x, 0.12, box)
+    bi, bj, bdx, br = brute_pairs(x, 0.12, box)
+    got = {(min(a, b), max(a, b)): k for k, (a, b) in enumerate(zip(i, j))}
+    want = {(a, b): k for k, (a, b) in enumerate(zip(bi, bj))}
+    assert set(got) == set(want), f"{len(got)} pairs, expected {len(want)}"
+    for key, k in want.items():
+        sign = 1 if (i[got[key]], j[got[key]]) == key else -1
+        assert np.allclose(sign * dx[got[key]], bdx[k], atol=1e-14)
+
+
+def _scene(name, sets=None, quick=True):
+    s = cases.load(f"sph.{name}", quick=quick)
+    return s.override(sets) if sets else s
+
+
+def test_only_declared_effects_are_built():
+    s = _scene("kernels")
+    S = sph.State(s)
+    terms = fx.build_terms(s, S)
+    assert sorted(f"{t.spec.effect}:{t.spec.model}" for t in terms) == ["density:summation", "eos:linear"]
+    stages = [t.spec.stage for t in fx.build_terms(_scene("dam_break"), sph.State(_scene("dam_break")))]
+    assert stages == sorted(stages, key=sph.METHOD.stages.index)
+
+
+def _random_box(pressure_model):
+    s = _scene("taylor_green", {"effects.pressure.model": pressure_model, "initial.perturbation": 0.2,
+                                "time.t_end": 0.2, "time.samples": 4})
+    return s, sph.simulate(s)
+
+
+def test_symmetric_forms_conserve_momentum():
+    s, tr = _random_box("symmetric")
+    assert observe("momentum_drift", tr, s) < 1e-13
+
+
+def test_chapter_gradient_10_9_does_not_conserve_momentum():
+    """Eq. (10.9) as written is not antisymmetric in i, j: on a disordered lattice momentum drifts."""
+    s, tr = _random_box("chapter")
+    assert observe("momentum_drift", tr, s) > 1e-6
+
+
+def test_preflight_names_and_refuses_each_limit():
+    s = _scene("poiseuille")
+    lim = sph.limits(s)
+    assert set(lim) == {"cfl", "force", "viscous"}
+    big = s.override({"time.dt": 1.5 * lim["viscous"]})
+    row = run_case(big, "reference")
+    assert row["status"] == "error" and row.get("bad_input"), row
+    assert "viscous" in row["error"] and "time.dt" in row["error"], row["error"]
+    s2 = _scene("cfl_limit")
+    row = run_case(s2.override({"time.dt": 1.01 * sph.limits(s2)["cfl"]}), "reference")
+    assert row["status"] == "error" and "CFL" in row["error"], row["error"]
+    # the auto step sits just under the smallest limit
+    assert sph.resolve_dt(s) < min(lim.values())
+
+
+def test_divergence_raises_not_nan():
+    s = _scene("cfl_limit", {"time.dt": 2.0 * an.sph_dt_crit(_scene("cfl_limit")), "time.t_end": 40.0})
+    with pytest.raises(Diverged):
+        sph.simulate(s)
+
+
+def test_tensile_lattice_clumps_without_artificial_stress():
+    """The remedy matters: the same lattice under tension without it pairs up."""
+    s = _scene("tensile")
+    raw = sm.thaw(s.raw)
+    del raw["effects"]["tensile"]
+    bare = sm.from_dict(raw, s.path)
+    assert observe("min_spacing", sph.simulate(bare), bare) < 0.2
+    assert observe("min_spacing", sph.simulate(s), s) > 0.5
+
+
+def test_series_reproduce_the_published_centreline_values():
+    """Morris, Fox & Zhu 1997 Poiseuille centreline / v_max (REFERENCES.md)."""
+    L, F, nu = 1e-3, 2e-4, 1e-6
+    vmax = F * L**2 / (8 * nu)
+    got = [an.poiseuille_series(L / 2, t, F, nu, L) / vmax for t in (0.0225, 0.045, 0.1125, 0.225)]
+    assert np.allclose(got, [0.1786, 0.3388, 0.6600, 0.8880], atol=6e-5), got
+    y = np.linspace(0, L, 11)
+    assert np.allclose(an.couette_series(y, 10.0, 2.5e-5, nu, L), 2.5e-5 * y / L, atol=1e-12)
+    # at t = 0 the 400-term sine series of y/L converges slowly (Gibbs, 5e-3 V near the plate); at the
+    # sampled times t >= 0.0225 s the terms decay as exp(-n^2 pi^2 nu t / L^2) and truncation is negligible
+    assert np.allclose(an.couette_series(y[1:-1], 0.0, 2.5e-5, nu, L), 0.0, atol=2.5e-5 * 1e-2)
+
+
+def test_martin_moyce_data_loads():
+    T, Z = an.martin_moyce(2.25)
+    assert len(T) == 15 and T[0] == 0.832 and Z[-1] == 13.970
+    assert np.all(np.diff(T) > 0) and np.all(np.diff(Z) > 0)
+
+
+def test_viscous_operators_approximate_the_laplacian():
+    """Morris's form and (10.11) with Mueller's Laplacian give nu lap v of a smooth field."""
+    base = _scene("kernels")
+    for model, extra, tol in (("morris", {}, 0.02), ("laplacian", {"kernel": "viscosity"}, 0.2)):
+        s = base.override({"effects.viscosity": dict(model=model, nu=1.0, **extra)})
+        S, _, x0, v0, accel = sph.build(s)
+        k = 2 * np.pi
+        v = np.column_stack([np.sin(k * x0[:, 1]), np.zeros(len(x0))])
+        a = accel(x0, v)
+        exact = -k * k * v[:, 0]
+        err = np.abs(a[:, 0] - exact).max() / np.abs(exact).max()
+        assert err < tol, f"{model}: relative error {err:.3g} of nu lap v"
