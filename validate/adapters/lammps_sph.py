@@ -166,3 +166,26 @@ def single_evaluation(x, v, rho, m, rho0, c0, alpha, H, box):
     f, drho = run_isolated(_single_in_child, cmds, [float(r) for r in rho],
                            [[float(a), float(b)] for a, b in v], timeout=300)
     return f[:, :2], drho
+
+
+def _bench_in_child(cmds, warm, steps):
+    import time as _t
+    from .lammps_core import open_lammps
+    lmp = open_lammps()
+    try:
+        for c in cmds:
+            lmp.command(c)
+        lmp.command(f"run {warm}")
+        t0 = _t.perf_counter()
+        lmp.command(f"run {steps} pre no post no")
+        return _t.perf_counter() - t0
+    finally:
+        lmp.close()
+
+
+def time_steps(scene, steps: int, warm: int = 10, timeout=1800) -> tuple[float, int]:
+    """Seconds for `steps` LAMMPS steps of the scene after `warm` warm-up steps (setup excluded),
+    and the fluid particle count; in a child process."""
+    from .child import run_isolated
+    cmds, nf, *_ = build_script(scene)
+    return run_isolated(_bench_in_child, cmds, warm, steps, timeout=timeout), nf
