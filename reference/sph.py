@@ -27,7 +27,7 @@ from .preflight import Limit
 from .schema import Field, positive
 from .sph_geometry import build_layout
 from .sph_kernels import KERNELS
-from .sph_pairs import pairs
+from .sph_pairs import VerletPairs
 from .trajectory import Diverged, Trajectory
 
 METHOD = fx.method(
@@ -86,6 +86,7 @@ class State:
         self.v[self.nf:] = L.wall_v
         self.vv = self.v.copy()
         self.r_cut = self.kernel.support * self.h
+        self.search = VerletPairs(self.r_cut, self.layout.box)
         self.w0 = float(self.kernel.w(0.0, self.h, 2))
         self.w_dx = float(self.kernel.w(g["dx"], self.h, 2))
         self.m = np.full(self.n, self.rho0 / lattice_sum(self.kernel, self.h, g["dx"]))
@@ -97,7 +98,7 @@ class State:
         self.first, self.dt, self.drho = True, 0.0, np.zeros(self.n)
 
     def set_pairs(self):
-        self.i, self.j, self.dx, self.r = pairs(self.x, self.r_cut, self.layout.box)
+        self.i, self.j, self.dx, self.r = self.search(self.x)
         self.W = self.kernel.w(self.r, self.h, self.d)
         self.dW = self.kernel.dw(self.r, self.h, self.d)
         self.gW = (self.dW / np.where(self.r > 0, self.r, 1.0))[:, None] * self.dx

@@ -6,6 +6,7 @@ reference/neighbors.py) later without touching the SPH terms. For now scipy's cK
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -49,3 +50,42 @@ def brute_pairs(x, r_cut, box=None):
     r = np.sqrt((d * d).sum(-1))
     i, j = np.nonzero(np.triu(r < r_cut * (1 - 1e-12), 1))
     return i, j, d[i, j], r[i, j]
+
+
+class VerletPairs:
+    """`pairs` with a skin (Verlet 1967): candidates within r_cut + skin are searched again only
+    when some particle has moved more than skin / 2 since the last search; each call filters the
+    candidates to r < r_cut, so it returns the same pairs as `pairs` (order aside)."""
+
+    def __init__(self, r_cut, box=None, skin_fraction=0.2):
+        self.r_cut, self.box, self.skin = r_cut, box, skin_fraction * r_cut
+        self.x_ref, self.searches = None, 0
+
+    def __call__(self, x):
+        if self.x_ref is None or np.abs(x - self.x_ref).max() > 0.5 * self.skin / np.sqrt(x.shape[1]):
+            self.i, self.j, _, _ = pairs(x, self.r_cut + self.skin, self.box)
+            self.x_ref, self.searches = x.copy(), self.searches + 1
+        box = np.zeros(x.shape[1]) if self.box is None else np.asarray(self.box, float)
+        return _filter(x, self.i, self.j, box, self.r_cut * (1 - 1e-12))
+
+
+@numba.njit(cache=True)
+def _filter(x, ci, cj, box, r_cut):
+    """The candidates (ci, cj) closer than r_cut: i, j, dx (minimum image), r."""
+    n, d = ci.shape[0], x.shape[1]
+    i, j = np.empty(n, np.int64), np.empty(n, np.int64)
+    dx, r = np.empty((n, d)), np.empty(n)
+    m = 0
+    for p in range(n):
+        a, b = ci[p], cj[p]
+        s = 0.0
+        for k in range(d):
+            e = x[a, k] - x[b, k]
+            if box[k] > 0:
+                e -= box[k] * np.round(e / box[k])
+            dx[m, k] = e
+            s += e * e
+        if s < r_cut * r_cut:
+            i[m], j[m], r[m] = a, b, np.sqrt(s)
+            m += 1
+    return i[:m], j[:m], dx[:m], r[:m]

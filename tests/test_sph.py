@@ -157,3 +157,17 @@ def test_viscous_operators_approximate_the_laplacian():
         exact = -k * k * v[:, 0]
         err = np.abs(a[:, 0] - exact).max() / np.abs(exact).max()
         assert err < tol, f"{model}: relative error {err:.3g} of nu lap v"
+
+
+def test_verlet_pairs_equal_a_fresh_search_after_moves():
+    from reference.sph_pairs import VerletPairs
+    rng = np.random.default_rng(7)
+    box = np.array([1.0, 0.0])
+    x = rng.random((400, 2))
+    vp = VerletPairs(0.1, box)
+    for step in range(6):
+        i, j, dx, r = vp(x)
+        fi, fj, fdx, fr = pairs(x, 0.1, box)
+        assert {(a, b) for a, b in zip(i, j)} == {(a, b) for a, b in zip(fi, fj)}
+        x = x + 0.001 * rng.standard_normal(x.shape)
+    assert 1 <= vp.searches < 6
