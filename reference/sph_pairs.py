@@ -59,10 +59,13 @@ class VerletPairs:
 
     def __init__(self, r_cut, box=None, skin_fraction=0.2):
         self.r_cut, self.box, self.skin = r_cut, box, skin_fraction * r_cut
+        if box is not None and np.any(np.asarray(box) > 0):  # one image per pair: r_cut + skin < L / 2
+            half = 0.5 * np.asarray(box, float)[np.asarray(box) > 0].min() * (1 - 1e-9)
+            self.skin = max(0.0, min(self.skin, half - r_cut))
         self.x_ref, self.searches = None, 0
 
     def __call__(self, x):
-        if self.x_ref is None or np.abs(x - self.x_ref).max() > 0.5 * self.skin / np.sqrt(x.shape[1]):
+        if self.x_ref is None or np.abs(x - self.x_ref).max() >= 0.5 * self.skin / np.sqrt(x.shape[1]):
             self.i, self.j, _, _ = pairs(x, self.r_cut + self.skin, self.box)
             self.x_ref, self.searches = x.copy(), self.searches + 1
         box = np.zeros(x.shape[1]) if self.box is None else np.asarray(self.box, float)
