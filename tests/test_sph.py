@@ -145,18 +145,24 @@ def test_martin_moyce_data_loads():
     assert np.all(np.diff(T) > 0) and np.all(np.diff(Z) > 0)
 
 
+def _nu_lap_error(model, dx, **extra):
+    s = _scene("kernels").override({"effects.viscosity": dict(model=model, nu=1.0, **extra), "geometry.dx": dx})
+    S, _, x0, v0, accel = sph.build(s)
+    k = 2 * np.pi
+    v = np.column_stack([np.sin(k * x0[:, 1]), np.zeros(len(x0))])
+    exact = -k * k * v[:, 0]
+    return np.abs(accel(x0, v)[:, 0] - exact).max() / np.abs(exact).max()
+
+
 def test_viscous_operators_approximate_the_laplacian():
-    """Morris's form and (10.11) with Mueller's Laplacian give nu lap v of a smooth field."""
-    base = _scene("kernels")
-    for model, extra, tol in (("morris", {}, 0.02), ("laplacian", {"kernel": "viscosity"}, 0.2)):
-        s = base.override({"effects.viscosity": dict(model=model, nu=1.0, **extra)})
-        S, _, x0, v0, accel = sph.build(s)
-        k = 2 * np.pi
-        v = np.column_stack([np.sin(k * x0[:, 1]), np.zeros(len(x0))])
-        a = accel(x0, v)
-        exact = -k * k * v[:, 0]
-        err = np.abs(a[:, 0] - exact).max() / np.abs(exact).max()
-        assert err < tol, f"{model}: relative error {err:.3g} of nu lap v"
+    """nu lap v of v_x = sin(2 pi y): Morris's form converges at second order at fixed h/dx
+    (5.4e-3, 1.4e-3 measured); the chapter's direct Laplacian (10.11) with Mueller's viscosity
+    kernel stays near 7 % (6.4e-2, 7.1e-2): its lattice second moment is off at h = 1.3 dx and
+    does not improve with dx - why SPH codes use Morris's (or Brookshaw's) form."""
+    e1, e2 = _nu_lap_error("morris", 1 / 32), _nu_lap_error("morris", 1 / 64)
+    assert e2 < 2e-3 and np.log2(e1 / e2) > 1.8, (e1, e2)
+    d1, d2 = _nu_lap_error("laplacian", 1 / 32, kernel="viscosity"), _nu_lap_error("laplacian", 1 / 64, kernel="viscosity")
+    assert 0.03 < d1 < 0.08 and 0.03 < d2 < 0.08, (d1, d2)
 
 
 def test_verlet_pairs_equal_a_fresh_search_after_moves():

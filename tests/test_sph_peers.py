@@ -58,3 +58,12 @@ def test_pysph_translator_refuses_what_it_cannot_express():
         pytest.skip(pysph_engine.available())
     assert "CubicSpline" in pysph_engine._supports(cases.load("sph.kernels").override({"geometry.kernel": "wendland_c2"}))
     assert "tensile" in pysph_engine._supports(cases.load("sph.tensile"))
+
+
+def test_benchmark_runs_in_quick_mode():
+    """The throughput benchmark works (no time is asserted: benchmarks are never timed tests)."""
+    from validate.benchmarks.sph import sph_dam_break
+    out = sph_dam_break(quick=True)
+    assert out["rows"][0]["engine"].startswith("reference")
+    assert all(r["particle_steps_per_s"] > 0 and r["particles"] == out["rows"][0]["particles"] for r in out["rows"])
+    assert len(out["rows"]) + sum("n/a" in n for n in out["notes"]) == 3
