@@ -137,6 +137,9 @@ def initial_state(scene, S):
         H = g["fluid_height"] or g["height"]
         p = S.rho0 * abs(S.g[1]) * (H - x[:, 1]) + S.eos(S.rho0)
         S.rho[: S.nf] = S.eos_inverse(p)
+        # walls whose density is integrated (fixed walls) start in hydrostatic balance too
+        yw = S.x[S.nf:, 1]
+        S.rho[S.nf:] = S.eos_inverse(S.rho0 * abs(S.g[1]) * np.clip(H - yw, 0.0, None) + S.eos(S.rho0))
     elif ini["density"] == "taylor_green":
         p = S.rho0 * U**2 / 4 * (np.cos(2 * k * x[:, 0]) + np.cos(2 * k * x[:, 1])) + S.eos(S.rho0)
         S.rho[: S.nf] = S.eos_inverse(p)

@@ -177,3 +177,12 @@ def test_verlet_pairs_equal_a_fresh_search_after_moves():
         assert {(a, b) for a, b in zip(i, j)} == {(a, b) for a, b in zip(fi, fj)}
         x = x + 0.001 * rng.standard_normal(x.shape)
     assert 1 <= vp.searches < 6
+
+
+def test_fixed_walls_hold_a_hydrostatic_column():
+    """The `fixed` wall model (density integrated, like LAMMPS's sph/stationary) also keeps the
+    column at rest: 5.5e-3 pressure error and 8e-4 sqrt(gH) measured over 1 s at dx = H/10."""
+    s = _scene("hydrostatic", {"effects.walls.model": "fixed", "time.t_end": 1.0})
+    tr = sph.simulate(s)
+    assert observe("hydrostatic_pressure_error", tr, s) < 0.01
+    assert observe("spurious_velocity", tr, s) < 0.005
