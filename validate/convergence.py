@@ -27,7 +27,10 @@ def converge(scene, engine: str = "reference", unsafe: bool = False) -> list[dic
             s = base.override({study["parameter"]: v})
             errors.append(observe(study["quantity"], simulate(s, engine, unsafe), s))
         p, pairwise = fit_order(study["values"], errors)
-        finest = errors[int(np.argmin(np.abs(study["values"])))]
+        # the finest point: smallest parameter for a positive order (dt, h), largest for a
+        # negative one (rows, particles per length)
+        pick = np.argmin if study["expected_order"] > 0 else np.argmax
+        finest = errors[int(pick(np.asarray(study["values"])))]
         rows.append(dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
                          parameter=study["parameter"], values=list(study["values"]), errors=errors,
                          quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
