@@ -1,0 +1,239 @@
+"""Problem 9.1: beam bending with a discrete element method on a 2D lattice (chapter 10.2.4).
+
+Point masses m on a triangular lattice (or a square one, with or without diagonal springs)
+joined by nearest-neighbour linear springs k; a cantilever with a tip load or a simply
+supported beam with a centre load (three-point bending); geometry in reference/beam_lattice.py.
+
+Statics two ways ([time] solver):
+  direct   - the sparse linear solve K u = f of the same spring network (scipy.sparse): the
+             exact answer of the discrete (linearised) model;
+  dynamics - the chapter's method: velocity Verlet, eq. (10.19) (reference.integrators), with
+             viscous damping, until the relative residual force max|F| / max|f_ext| < tolerance.
+Trajectory: x (2, N, 2) rest and final positions; fields "stations", "curve" (deflection w(x),
+m, positive down) and "deflection" (w at the tip / midspan station); meta: residual, iterations,
+solve_s, floppy (mechanisms of the network, Maxwell counting).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import eigsh, splu
+
+from . import beam_lattice as bl
+from . import effects as fx
+from .integrators import Carry, EQUATION, INTEGRATORS, STABLE_H_OMEGA
+from .preflight import Limit
+from .schema import Field, SceneError, positive
+from .trajectory import Diverged, Trajectory
+
+METHOD = fx.method(
+    "beam", "Beam bending on a bonded lattice (Problem 9.1)", chapter="10.2.4, Problem 9.1",
+    stages=("force",),
+    sections={
+        "geometry": {
+            "lattice": Field("str", "triangular", "lattice of the beam", ("triangular", "square")),
+            "rows": Field("int", doc="atom rows across the height Ny", low=2, low_inclusive=True),
+            "aspect": positive("length / height L/H", 10.0),
+            "spacing": positive("site spacing a, m", 1.0),
+            "mass": positive("mass of each site m, kg", 1.0),
+            "support": Field("str", "cantilever", "supports and load", ("cantilever", "three_point")),
+            "pad": Field("int", 2, "sites per support and under the load (three_point)", low=1,
+                         low_inclusive=True),
+            "fea_h": positive("FEA element size, in row spacings s", 2.0),
+            "fea_h_ref": positive("FEA element size of the converged continuum reference, in s", 0.25),
+            "fea_h_sweep": Field("floats", [], "FEA element sizes of the mesh-convergence study, in s"),
+        },
+        "initial": {
+            "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
+                           low_inclusive=True),
+            "seed": Field("int", 0, "random seed of the initial noise"),
+        },
+        "time": {
+            "solver": Field("str", "direct", "static solution route", ("direct", "dynamics")),
+            "integrator": Field("str", "velocity_verlet", "integrator of the dynamics", tuple(INTEGRATORS)),
+            "dt": positive("time step h of the dynamics, s", 0.5),
+            "tolerance": positive("relative residual force at which the dynamics stops", 1e-6),
+            "max_steps": Field("int", 2_000_000, "step limit of the dynamics", low=1, low_inclusive=True),
+            "check_every": Field("int", 50, "steps between residual checks", low=1, low_inclusive=True),
+            "blowup": positive("divergence when max|u| exceeds blowup * L", 1.0),
+        },
+    },
+)
+
+
+@fx.term("beam", "bonds", "linear", stage="force", needs=("bonds",),
+         params={"k": positive("nearest-neighbour spring stiffness k, N/m")})
+def nn_springs(p, geometry):
+    """Nearest-neighbour central linear springs, tension k (r - r0) (chapter 10.2.1, 10.2.4)."""
+    return dict(k=p["k"])
+
+
+@fx.term("beam", "diagonal", "linear", stage="force", needs=("bonds",),
+         params={"k": positive("diagonal spring stiffness k_d, N/m (square lattice)")})
+def diag_springs(p, geometry):
+    """Diagonal springs of the square lattice ("cross-brace bookcase"): isotropic for k_d = k/2."""
+    if geometry["lattice"] != "square":
+        raise SceneError("", "effects.diagonal", "diagonal springs need geometry.lattice = 'square'")
+    return dict(k_diag=p["k"])
+
+
+@fx.term("beam", "load", "point", stage="force",
+         params={"P": positive("total load P, N (downward)")})
+def point_load(p, geometry):
+    """Tip load (cantilever) or centre load (three-point), shared equally by the loaded sites."""
+    return dict(P=p["P"])
+
+
+@fx.term("beam", "damping", "linear", stage="force",
+         params={"c": positive("viscous damping coefficient c, kg/s")})
+def linear_damping(p, geometry):
+    """Viscous drag F = -c v on every site (dynamic relaxation)."""
+    return dict(c=lambda omega1, m: p["c"])
+
+
+@fx.term("beam", "damping", "critical", stage="force",
+         params={"zeta": positive("fraction of the critical damping of the lowest mode", 1.0)})
+def critical_damping(p, geometry):
+    """F = -c v with c = 2 zeta m w_1: critical for the lowest bending mode at zeta = 1."""
+    return dict(c=lambda omega1, m: 2.0 * p["zeta"] * m * omega1)
+
+
+def build(scene) -> tuple[bl.Lattice, dict]:
+    """Lattice and the built terms' parameters (k, k_diag, P, c) of a scene."""
+    if "bonds" not in scene.effects:
+        raise SceneError(scene.path, "effects.bonds", "the beam needs nearest-neighbour bonds", ("linear",))
+    if "load" not in scene.effects:
+        raise SceneError(scene.path, "effects.load", "the beam needs a load", ("point",))
+    parts = {}
+    for t in fx.build_terms(scene, scene.geometry):
+        parts.update(t.parts)
+    lat = bl.build(scene.geometry, parts["k"], parts.get("k_diag"), parts["P"])
+    return lat, parts
+
+
+def _reduced(lat):
+    K = lat.stiffness()
+    free = lat.free_dofs()
+    return K[free][:, free].tocsc(), free
+
+
+def floppy_modes(lat) -> int:
+    """Mechanisms of the supported network: free dofs - rank(K_ff) (Maxwell-Calladine count)."""
+    from .lattices import maxwell_count
+
+    d = lat.x[lat.j] - lat.x[lat.i]
+    live = lat.k > 0
+    return maxwell_count(lat.n, lat.i[live], lat.j[live], d[live], fixed_dofs=lat.fixed)["floppy"]
+
+
+def direct(lat) -> tuple[np.ndarray, float]:
+    """Sparse direct solve of K_ff u_f = f_f; returns (u (N, 2), seconds). Raises SceneError when
+    the network has mechanisms (a singular K: e.g. the square lattice without diagonals)."""
+    t0 = time.perf_counter()
+    Kff, free = _reduced(lat)
+    try:
+        lu = splu(Kff)
+    except RuntimeError:
+        lu = None
+    if lu is None or not np.all(np.isfinite(lu.U.diagonal())) or np.abs(lu.U.diagonal()).min() < 1e-12 * np.abs(
+            lu.U.diagonal()).max():
+        raise SceneError("", "effects", "the spring network is floppy (singular stiffness): "
+                         "add diagonal springs (effects.diagonal) or use the triangular lattice")
+    u = np.zeros(2 * lat.n)
+    u[free] = lu.solve(lat.load.ravel()[free])
+    return u.reshape(-1, 2), time.perf_counter() - t0
+
+
+def omega_range(lat, m: float) -> tuple[float, float]:
+    """(w_1, w_max), rad/s: lowest and highest angular frequency of the supported network."""
+    Kff, _ = _reduced(lat)
+    wmax2 = eigsh(Kff, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0]
+    w12 = eigsh(Kff, k=1, sigma=0, which="LM", return_eigenvectors=False)[0]
+    return float(np.sqrt(max(w12, 0) / m)), float(np.sqrt(wmax2 / m))
+
+
+def dynamics(scene, lat, c: float):
+    """Damped velocity Verlet (eq. 10.19) to rest: returns (u (N, 2), steps, residual, seconds)."""
+    tm, m = scene.time, scene.geometry["mass"]
+    step, h = INTEGRATORS[tm["integrator"]], tm["dt"]
+    mask = np.ones(2 * lat.n)
+    mask[lat.fixed] = 0.0
+    mask = mask.reshape(-1, 2)
+    f_ext = lat.load
+    fscale = np.abs(f_ext).max()
+    limit = tm["blowup"] * lat.L
+
+    def residual_force(x):
+        return mask * (lat.spring_force(x) + f_ext)
+
+    def accel(x, v):
+        return mask * (lat.spring_force(x) + f_ext - c * v) / m
+
+    rng = np.random.default_rng(scene.initial["seed"])
+    x0 = lat.x + mask * scene.initial["noise"] * rng.uniform(-1, 1, lat.x.shape)
+    v0 = np.zeros_like(x0)
+    a0 = accel(x0, v0)
+    carry = Carry(x0, v0, a0, x0 - h * v0 + 0.5 * h * h * a0)
+    t0 = time.perf_counter()
+    n, res = 0, np.inf
+    while n < tm["max_steps"]:
+        for _ in range(tm["check_every"]):
+            carry = step(carry, accel, h)
+        n += tm["check_every"]
+        u = carry.x - lat.x
+        if not np.isfinite(u).all() or np.abs(u).max() > limit:
+            raise Diverged(n, n * h, f"max|u| = {np.abs(u).max():.3g} m > {limit:.3g} m "
+                           f"({tm['blowup']:g} L) or non-finite")
+        res = float(np.abs(residual_force(carry.x)).max() / fscale)
+        if res < tm["tolerance"]:
+            break
+    return carry.x - lat.x, n, res, time.perf_counter() - t0
+
+
+def preflight(scene) -> list[Limit]:
+    """Dynamics only: dt < (h w)_max / w_max with w_max of the supported network (10.2.3)."""
+    if scene.time["solver"] != "dynamics":
+        return []
+    lat, _ = build(scene)
+    name, dt = scene.time["integrator"], scene.time["dt"]
+    _, w = omega_range(lat, scene.geometry["mass"])
+    if STABLE_H_OMEGA[name] == 0.0:
+        return [Limit("time.dt", dt, np.inf, refuse=False,
+                      reason=f"{name} (eq. {EQUATION[name]}) is unstable at every dt, w_max = {w:.6g} rad/s")]
+    bound = STABLE_H_OMEGA[name] / w
+    return [Limit("time.dt", dt, bound, f"{name} (eq. {EQUATION[name]}) needs dt < {STABLE_H_OMEGA[name]:g}/w_max "
+                  f"= {bound:.6g} s, w_max = {w:.6g} rad/s of the lattice (stiffest spring, lightest site)")]
+
+
+def simulate(scene) -> Trajectory:
+    t0 = time.perf_counter()
+    lat, parts = build(scene)
+    setup = time.perf_counter() - t0
+    u_d, solve_s = direct(lat)
+    meta = dict(solver=scene.time["solver"], solve_s=solve_s, setup_s=setup, n_sites=lat.n,
+                n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H)
+    if scene.time["solver"] == "direct":
+        u = u_d
+        meta.update(run_s=solve_s, steps=0, residual=0.0)
+    else:
+        if "damping" not in scene.effects:
+            raise SceneError(scene.path, "effects.damping", "the dynamics route needs damping to come to rest",
+                             ("linear", "critical"))
+        w1, _ = omega_range(lat, scene.geometry["mass"])
+        c = parts["c"](w1, scene.geometry["mass"])
+        u, steps, res, run_s = dynamics(scene, lat, c)
+        meta.update(run_s=run_s, steps=steps, residual=res, damping_c=c, omega_1=w1,
+                    direct_deflection=float(lat.curve(u_d, lat.station)[0]),
+                    converged=bool(res < scene.time["tolerance"]))
+        if res >= scene.time["tolerance"]:
+            meta["notes"] = [f"dynamics stopped at max_steps with residual {res:.3g}"]
+    return trajectory(lat, u, meta)
+
+
+def trajectory(lat, u, meta) -> Trajectory:
+    """Static Trajectory (rest, final) with the deflection fields every beam engine provides."""
+    x = np.stack([lat.x, lat.x + u])
+    fields = dict(stations=lat.stations, curve=lat.curve(u), deflection=lat.curve(u, lat.station))
+    return Trajectory(t=np.array([0.0, 1.0]), x=x, v=np.zeros_like(x), fields=fields, meta=meta)
