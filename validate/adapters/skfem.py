@@ -4,7 +4,7 @@ Plane-stress linear elasticity on the lattice beam's continuum rectangle [0, L] 
 (reference/beam_lattice.py: the union of the sites' cells) with the lattice's isotropic
 constants: triangular E = 2k/sqrt(3), nu = 1/3; square with diagonals k_d = k/2:
 C11 = k + k_d, C12 = C66 = k_d -> E = (C11^2 - C12^2)/C11, nu = C12/C11 (REFERENCES.md,
-"Lattices"). Quadratic triangles (P2); element size h = geometry.fea_h row spacings.
+"Lattices"). Quadratic triangles (P2); element size h = H / geometry.fea_cells.
 Supports as the lattice's: cantilever - the root x = 0 clamped, the tip load P as a uniform
 shear traction P/H on x = L; three-point - u_y = 0 on both end sections (free rotation) and
 u_x = 0 at one point, the centre load P as a uniform shear line load P/H on the midspan
@@ -98,7 +98,7 @@ def solve(support, L, H, s, rows, station, segments, E, nu, P, h, stations):
 def run(scene) -> Trajectory:
     lat, parts = rb.build(scene)
     E, nu = constants(scene)
-    h = scene.geometry["fea_h"] * lat.s
+    h = lat.H / scene.geometry["fea_cells"]
     segs = tuple(sorted(lat.segments.items()))
     out = solve(lat.support, lat.L, lat.H, lat.s, lat.rows, lat.station, segs, E, nu, parts["P"], h,
                 tuple(map(float, lat.stations)))
