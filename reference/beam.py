@@ -34,7 +34,11 @@ METHOD = fx.method(
     sections={
         "geometry": {
             "lattice": Field("str", "triangular", "lattice of the beam", ("triangular", "square")),
-            "rows": Field("int", doc="atom rows across the height Ny", low=2, low_inclusive=True),
+            # a number (not "int") so that convergence studies can sweep it; must be whole
+            "rows": Field("float", doc="atom rows across the height Ny (a whole number)", low=2,
+                          low_inclusive=True),
+            "row_h": Field("float", 0.0, "row spacing over the height, 1/Ny: when > 0 it sets rows = "
+                           "round(1/row_h) (a step size for convergence studies)", low=0.0, low_inclusive=True),
             "aspect": positive("length / height L/H", 10.0),
             "spacing": positive("site spacing a, m", 1.0),
             "mass": positive("mass of each site m, kg", 1.0),
@@ -45,7 +49,7 @@ METHOD = fx.method(
                                low_inclusive=True),
             "fea_cells_ref": Field("int", 32, "FEA elements across the height of the converged reference",
                                    low=1, low_inclusive=True),
-            "fea_cells_sweep": Field("floats", [], "FEA elements across the height, mesh-convergence study"),
+            "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study"),
         },
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
@@ -102,12 +106,30 @@ def critical_damping(p, geometry):
     return dict(c=lambda omega1, m: 2.0 * p["zeta"] * m * omega1)
 
 
+def rows_of(scene) -> int:
+    """Atom rows Ny: round(1/row_h) when row_h > 0, else geometry.rows."""
+    h = scene.geometry["row_h"]
+    return int(round(1.0 / h)) if h > 0 else int(scene.geometry["rows"])
+
+
+def resolved(scene, rows: int | None = None):
+    """The scene with rows set explicitly (row_h cleared), e.g. to the rows a run used."""
+    rows = rows_of(scene) if rows is None else int(rows)
+    if scene.geometry["row_h"] == 0 and scene.geometry["rows"] == rows:
+        return scene
+    return scene.override({"geometry.rows": rows, "geometry.row_h": 0.0})
+
+
 def build(scene) -> tuple[bl.Lattice, dict]:
     """Lattice and the built terms' parameters (k, k_diag, P, c) of a scene."""
     if "bonds" not in scene.effects:
         raise SceneError(scene.path, "effects.bonds", "the beam needs nearest-neighbour bonds", ("linear",))
     if "load" not in scene.effects:
         raise SceneError(scene.path, "effects.load", "the beam needs a load", ("point",))
+    scene = resolved(scene)
+    rows = scene.geometry["rows"]
+    if rows != int(rows):
+        raise SceneError(scene.path, "geometry.rows", f"rows must be a whole number, got {rows!r}")
     parts = {}
     for t in fx.build_terms(scene, scene.geometry):
         parts.update(t.parts)
@@ -214,7 +236,7 @@ def simulate(scene) -> Trajectory:
     lat, parts = build(scene)
     setup = time.perf_counter() - t0
     u_d, solve_s = direct(lat)
-    meta = dict(solver=scene.time["solver"], solve_s=solve_s, setup_s=setup, n_sites=lat.n,
+    meta = dict(solver=scene.time["solver"], solve_s=solve_s, rows=lat.rows, setup_s=setup, n_sites=lat.n,
                 n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H)
     if scene.time["solver"] == "direct":
         u = u_d

@@ -88,7 +88,7 @@ class Lattice:
 def build(geometry, k: float, k_diag: float | None, P: float) -> Lattice:
     """The beam's lattice from the [geometry] table, springs k (and diagonals k_diag), load P."""
     g = geometry
-    a, ny, lat, sup = g["spacing"], g["rows"], g["lattice"], g["support"]
+    a, ny, lat, sup = g["spacing"], int(g["rows"]), g["lattice"], g["support"]
     s = a * math.sqrt(3) / 2 if lat == "triangular" else a
     H = ny * s
     nx = max(4, int(round(g["aspect"] * H / a)))

@@ -84,7 +84,7 @@ def script(lat, data_path) -> list[str]:
 def run(scene) -> Trajectory:
     t0 = time.perf_counter()
     lat, _ = rb.build(scene)
-    tag = f"{scene.id}-{scene.geometry['support']}-rows{scene.geometry['rows']}"
+    tag = f"{scene.id}-{scene.geometry['support']}-rows{lat.rows}"
     data, inp = OUT / f"{tag}.data", OUT / f"{tag}.in"
     atomic_write(data, _data(lat, scene.geometry["mass"]))
     lines = script(lat, data)
@@ -95,6 +95,6 @@ def run(scene) -> Trajectory:
     x = out["x"][-1][:, :2]
     if not np.isfinite(x).all():
         raise FloatingPointError("LAMMPS returned non-finite positions")
-    traj = rb.trajectory(lat, x - lat.x, dict(engine="lammps", setup_s=setup, run_s=run_s, input=str(inp),
+    traj = rb.trajectory(lat, x - lat.x, dict(engine="lammps", rows=lat.rows, setup_s=setup, run_s=run_s, input=str(inp),
                                                notes=[f"LAMMPS input: {inp}"]))
     return traj

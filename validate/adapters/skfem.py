@@ -105,7 +105,7 @@ def run(scene) -> Trajectory:
     x = np.stack([out["p"], out["p"] + out["u"]])
     fields = dict(stations=lat.stations, curve=out["curve"], deflection=out["deflection"],
                   triangles=out["t"])
-    meta = dict(engine="skfem", E=E, nu=nu, h=h, n_dofs=out["n_dofs"], setup_s=out["setup_s"],
+    meta = dict(engine="skfem", rows=lat.rows, E=E, nu=nu, h=h, n_dofs=out["n_dofs"], setup_s=out["setup_s"],
                 run_s=out["run_s"], L=lat.L, H=lat.H, element="P2 (ElementTriP2), plane stress")
     return Trajectory(t=np.array([0.0, 1.0]), x=x, v=np.zeros_like(x), fields=fields, meta=meta)
 
