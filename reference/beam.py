@@ -8,7 +8,7 @@ Statics two ways ([time] solver):
   direct   - the sparse linear solve K u = f of the same spring network (scipy.sparse): the
              exact answer of the discrete (linearised) model;
   dynamics - the chapter's method: velocity Verlet, eq. (10.19) (reference.integrators), with
-             viscous damping, until the relative residual force max|F| / max|f_ext| < tolerance.
+             viscous damping, until the relative residual force sum|F| / sum|f_ext| < tolerance.
 Trajectory: x (2, N, 2) rest and final positions; fields "stations", "curve" (deflection w(x),
 m, positive down) and "deflection" (w at the tip / midspan station); meta: residual, iterations,
 solve_s, floppy (mechanisms of the network, Maxwell counting).
@@ -60,7 +60,7 @@ METHOD = fx.method(
             "solver": Field("str", "direct", "static solution route", ("direct", "dynamics")),
             "integrator": Field("str", "velocity_verlet", "integrator of the dynamics", tuple(INTEGRATORS)),
             "dt": positive("time step h of the dynamics, s", 0.5),
-            "tolerance": positive("relative residual force at which the dynamics stops", 1e-6),
+            "tolerance": positive("relative residual sum|F| / sum|f_ext| at which the dynamics stops", 1e-6),
             "max_steps": Field("int", 2_000_000, "step limit of the dynamics", low=1, low_inclusive=True),
             "check_every": Field("int", 50, "steps between residual checks", low=1, low_inclusive=True),
             "blowup": positive("divergence when max|u| exceeds blowup * L", 1.0),
@@ -186,34 +186,37 @@ def dynamics(scene, lat, c: float):
     mask[lat.fixed] = 0.0
     mask = mask.reshape(-1, 2)
     f_ext = lat.load
-    fscale = np.abs(f_ext).max()
+    fscale = np.abs(f_ext).sum()
     limit = tm["blowup"] * lat.L
 
-    def residual_force(x):
-        return mask * (lat.spring_force(x) + f_ext)
+    def residual_force(u):
+        return mask * (lat.spring_force(u) + f_ext)
 
-    def accel(x, v):
-        return mask * (lat.spring_force(x) + f_ext - c * v) / m
+    def accel(u, v):
+        return mask * (lat.spring_force(u) + f_ext - c * v) / m
 
+    # the state is the displacement u (positions X + u): full precision for tiny deflections
     rng = np.random.default_rng(scene.initial["seed"])
-    x0 = lat.x + mask * scene.initial["noise"] * rng.uniform(-1, 1, lat.x.shape)
-    v0 = np.zeros_like(x0)
-    a0 = accel(x0, v0)
-    carry = Carry(x0, v0, a0, x0 - h * v0 + 0.5 * h * h * a0)
+    u0 = mask * scene.initial["noise"] * rng.uniform(-1, 1, lat.x.shape)
+    v0 = np.zeros_like(u0)
+    a0 = accel(u0, v0)
+    carry = Carry(u0, v0, a0, u0 - h * v0 + 0.5 * h * h * a0)
     t0 = time.perf_counter()
     n, res = 0, np.inf
     while n < tm["max_steps"]:
         for _ in range(tm["check_every"]):
             carry = step(carry, accel, h)
         n += tm["check_every"]
-        u = carry.x - lat.x
+        u = carry.x
         if not np.isfinite(u).all() or np.abs(u).max() > limit:
             raise Diverged(n, n * h, f"max|u| = {np.abs(u).max():.3g} m > {limit:.3g} m "
                            f"({tm['blowup']:g} L) or non-finite")
-        res = float(np.abs(residual_force(carry.x)).max() / fscale)
+        # L1 norm: a residual spread over the slow bending mode counts with its whole weight,
+        # so the relative deflection error stays below the tolerance (measured in the tests)
+        res = float(np.abs(residual_force(u)).sum() / fscale)
         if res < tm["tolerance"]:
             break
-    return carry.x - lat.x, n, res, time.perf_counter() - t0
+    return carry.x, n, res, time.perf_counter() - t0
 
 
 def preflight(scene) -> list[Limit]:

@@ -61,16 +61,18 @@ class Lattice:
         N = 2 * self.n
         return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
 
-    def spring_force(self, x) -> np.ndarray:
-        """Central linear springs, eq. (10.1)-type Hooke law along the current bond:
-        F_i = k (r - r0) (x_j - x_i)/r; x (N, 2) -> forces (N, 2), N."""
-        d = x[self.j] - x[self.i]
+    def spring_force(self, u) -> np.ndarray:
+        """Central linear springs (chapter 10.2.1) along the current bond, from displacements
+        u (N, 2): F_i = k e (d/r) with d = d0 + u_j - u_i, e = r - r0 written as
+        (2 d0.du + du.du)/(r + r0) so that small elongations keep full precision. Returns (N, 2), N."""
+        d0 = self.x[self.j] - self.x[self.i]
+        du = u[self.j] - u[self.i]
+        d = d0 + du
         r = np.linalg.norm(d, axis=1)
-        f = (self.k * (r - self.r0) / r)[:, None] * d
-        F = np.zeros_like(x)
-        np.add.at(F, self.i, f)
-        np.add.at(F, self.j, -f)
-        return F
+        e = (2 * (d0 * du).sum(1) + (du * du).sum(1)) / (r + self.r0)
+        f = (self.k * e / r)[:, None] * d
+        n = len(u)
+        return np.stack([np.bincount(self.i, f[:, c], n) - np.bincount(self.j, f[:, c], n) for c in (0, 1)], 1)
 
     def curve(self, u, where=None) -> np.ndarray:
         """Deflection w(x) = -mean over rows of u_y interpolated along each row, m.

@@ -119,7 +119,7 @@ def timoshenko_error(traj, scene) -> float:
 
 @observable("residual", method="beam")
 def residual(traj, scene) -> float:
-    """Relative residual force max|F| / max|f_ext| where the run stopped (0 for the direct solve)."""
+    """Relative residual force sum|F| / sum|f_ext| where the run stopped (0 for the direct solve)."""
     return float(traj.meta.get("residual", 0.0))
 
 
