@@ -108,8 +108,12 @@ def critical_damping(p, geometry):
 
 def rows_of(scene) -> int:
     """Atom rows Ny: round(1/row_h) when row_h > 0, else geometry.rows."""
-    h = scene.geometry["row_h"]
-    return int(round(1.0 / h)) if h > 0 else int(scene.geometry["rows"])
+    h, rows = scene.geometry["row_h"], scene.geometry["rows"]
+    if h > 0:
+        return int(round(1.0 / h))
+    if rows != int(rows):
+        raise SceneError(scene.path, "geometry.rows", f"rows must be a whole number, got {rows!r}")
+    return int(rows)
 
 
 def resolved(scene, rows: int | None = None):
@@ -127,9 +131,6 @@ def build(scene) -> tuple[bl.Lattice, dict]:
     if "load" not in scene.effects:
         raise SceneError(scene.path, "effects.load", "the beam needs a load", ("point",))
     scene = resolved(scene)
-    rows = scene.geometry["rows"]
-    if rows != int(rows):
-        raise SceneError(scene.path, "geometry.rows", f"rows must be a whole number, got {rows!r}")
     parts = {}
     for t in fx.build_terms(scene, scene.geometry):
         parts.update(t.parts)

@@ -81,7 +81,7 @@ def solve(support, L, H, s, rows, station, segments, E, nu, P, h, stations):
         pin = np.argmin((mesh.p[0]) ** 2 + (mesh.p[1] - seg["pin_y"]) ** 2)
         D = np.concatenate([ib.get_dofs(ends).all(["u^2"]), [ib.nodal_dofs[0, pin]]])
     fb = FacetBasis(mesh, e, facets=loaded, intorder=4)
-    f = asm(LinearForm(lambda v, w: -q * v.value[1]), fb)
+    f = asm(LinearForm(lambda v, w: -q * v[1]), fb)
     setup = time.perf_counter() - t0
     u = fsolve(*condense(K, f, D=D))
     run_s = time.perf_counter() - t0 - setup
