@@ -53,3 +53,21 @@ def inertia_ratio(scene) -> float:
     from the continuum only by its discrete bending inertia."""
     n = rb.rows_of(scene)
     return n * n / (n * n - 1.0)
+
+
+def theory_curve(scene, x, shear: bool, discrete: bool = True):
+    """Beam-theory deflection w(x) (M,), m, at stations x (M,) measured from the support/clamp:
+    cantilever P x^2 (3L - x)/(6EI) [+ P x/(kappa G A)]; three-point (x <= L/2, mirrored)
+    P x (3L^2 - 4x^2)/(48EI) [+ P x/(2 kappa G A)]."""
+    import numpy as np
+
+    lat, parts = rb.build(scene)
+    E, nu = _constants(scene)
+    P, L = parts["P"], lat.L
+    I = discrete_inertia(lat.rows, lat.s) if discrete else lat.H**3 / 12
+    kGA = 10 * (1 + nu) / (12 + 11 * nu) * E / (2 * (1 + nu)) * lat.H
+    x = np.asarray(x, float)
+    if lat.support == "cantilever":
+        return P * x**2 * (3 * L - x) / (6 * E * I) + (P * x / kGA if shear else 0.0)
+    xm = np.minimum(x, L - x)
+    return P * xm * (3 * L**2 - 4 * xm**2) / (48 * E * I) + (P * xm / (2 * kGA) if shear else 0.0)
