@@ -62,11 +62,13 @@ def render_pyvista(lat_x, lat_u, bonds, fea_p, fea_t, fea_u, scale, path) -> str
     mesh["|u|, m"] = np.linalg.norm(fea_u, axis=1)
     sites = pv.PolyData(z(lat_x + scale * lat_u) + [0, 0, 0.01])
     p = pv.Plotter(off_screen=True, window_size=(1400, 500))
-    p.add_mesh(mesh, scalars="|u|, m", show_edges=True, edge_color="gray", opacity=0.9)
+    p.add_mesh(mesh, scalars="|u|, m", show_edges=True, edge_color="gray", opacity=0.9,
+               scalar_bar_args=dict(vertical=True, position_x=0.9, position_y=0.1, height=0.8))
     p.add_mesh(sites, color="black", point_size=5, render_points_as_spheres=True)
     p.view_xy()
     p.reset_camera()
-    p.camera.tight(padding=0.03)
+    p.camera.tight(padding=0.08)
+    p.camera.zoom(0.82)
     p.screenshot(path)
     p.close()
     return path
