@@ -43,8 +43,6 @@ METHOD = fx.method(
             "spacing": positive("site spacing a, m", 1.0),
             "mass": positive("mass of each site m, kg", 1.0),
             "support": Field("str", "cantilever", "supports and load", ("cantilever", "three_point")),
-            "pad": Field("int", 2, "sites per support and under the load (three_point)", low=1,
-                         low_inclusive=True),
             "fea_cells": Field("int", 8, "FEA elements across the height (skfem engine)", low=1,
                                low_inclusive=True),
             "fea_cells_ref": Field("int", 32, "FEA elements across the height of the converged reference",
@@ -106,6 +104,11 @@ def critical_damping(p, geometry):
     return dict(c=lambda omega1, m: 2.0 * p["zeta"] * m * omega1)
 
 
+def _message(e: SceneError) -> str:
+    """The message of a SceneError raised without a file (by a term or the solver)."""
+    return str(e).split(f"{e.key}: ", 1)[-1] if e.key else str(e).split(": ", 1)[-1]
+
+
 def rows_of(scene) -> int:
     """Atom rows Ny: round(1/row_h) when row_h > 0, else geometry.rows."""
     h, rows = scene.geometry["row_h"], scene.geometry["rows"]
@@ -132,7 +135,11 @@ def build(scene) -> tuple[bl.Lattice, dict]:
         raise SceneError(scene.path, "effects.load", "the beam needs a load", ("point",))
     scene = resolved(scene)
     parts = {}
-    for t in fx.build_terms(scene, scene.geometry):
+    try:
+        terms = fx.build_terms(scene, scene.geometry)
+    except SceneError as e:  # a term's own check: name the scene file
+        raise SceneError(scene.path, e.key, _message(e)) from None
+    for t in terms:
         parts.update(t.parts)
     lat = bl.build(scene.geometry, parts["k"], parts.get("k_diag"), parts["P"])
     return lat, parts
@@ -239,7 +246,11 @@ def simulate(scene) -> Trajectory:
     t0 = time.perf_counter()
     lat, parts = build(scene)
     setup = time.perf_counter() - t0
-    u_d, solve_s = direct(lat)
+    try:
+        u_d, solve_s = direct(lat)
+    except SceneError as e:
+        raise SceneError(scene.path, "effects.diagonal" if scene.geometry["lattice"] == "square" else "effects",
+                         _message(e)) from None
     meta = dict(solver=scene.time["solver"], solve_s=solve_s, rows=lat.rows, setup_s=setup, n_sites=lat.n,
                 n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H)
     if scene.time["solver"] == "direct":

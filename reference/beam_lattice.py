@@ -2,14 +2,20 @@
 
 A beam of `rows` atom rows (row spacing s) and `nx` sites per row at spacing a; triangular
 (s = a sqrt(3)/2, odd rows shifted by a/2) or square (s = a, optional diagonals). Every site
-stands for a Voronoi cell a x s, so the continuum beam is the union of the cells: height
-H = rows s, and its length is measured between the mean cell edges of the rows. Coordinates are
-shifted so that this continuum rectangle is [0, L] x [-H/2, H/2] (the FEA domain).
+stands for a Voronoi cell a x s, so the continuum height is H = rows s (the discrete bending
+inertia I_d = s^3 Ny (Ny^2 - 1)/12 then differs from H^3/12 by 1/Ny^2). Coordinates are shifted
+so that the continuum is [0, L] x [-H/2, H/2] (the FEA domain), L between the support line and
+the load line (cantilever) or between the two support lines (three-point).
 
-Supports: "cantilever" - one extra site per row at the left is clamped (x and y fixed), the tip
-load P is shared by the last site of every row (P / rows each, -y); "three_point" - the first
-and last `pad` sites of the bottom row are supports (left: x and y fixed, right: y fixed), the
-load P is shared by the `pad` top-row sites nearest the midspan.
+Supports: "cantilever" - one extra site per row at the left is clamped (x and y fixed); x = 0 is
+their mean; the tip load P is shared by the last site of every row (P / rows each, -y), x = L
+is their mean. "three_point" - simple supports on two straight sections, so that the ends rotate
+freely: u_y = 0 on the first site of every even row (x = 0) and on the last site of every odd
+row (their mirror image, x = L), u_x = 0 at the even-row end site nearest the neutral axis; the
+centre load P is shared by the site nearest x = L/2 in every row. (Fixing a zigzag end column,
+or a few bottom sites, restrains the rotation and stiffens the beam by tens of per cent at
+4 rows; a load on a few top sites adds a local indentation that is log-singular in the 2D
+continuum.)
 """
 from __future__ import annotations
 

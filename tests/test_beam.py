@@ -127,3 +127,19 @@ def test_cli_json_reports_the_ratio_per_rows():
     ratios = {k: v for k, v in row["metrics"].items() if k.startswith("DEM/FEA")}
     assert {"rows=4", "rows=8", "rows=16", "rows=32"} <= {k.split(", ")[-1] for k in ratios}, ratios
     assert abs(ratios["DEM/FEA midspan ratio, rows=16"] - 1) < 0.01
+
+
+def test_floppy_scene_is_bad_input_naming_the_file_and_key():
+    row = run_case(_unbraced(), "reference")
+    assert row["status"] == "error" and row.get("bad_input"), row
+    assert "square.toml" in row["error"] and "effects.diagonal" in row["error"], row["error"]
+    assert "floppy" in row["error"]
+
+
+def test_lattice_benchmark_runs():
+    from validate.benchmarks.beam import lattice_table
+
+    out = lattice_table(True)
+    by = {r["lattice"]: r for r in out["rows"]}
+    assert by["square NN cantilever, 4 rows"]["floppy"] > 0 and by["triangular cantilever, 4 rows"]["floppy"] == 0
+    assert abs(by["FCC"]["packing"] - math.pi / (3 * math.sqrt(2))) < 1e-12

@@ -27,12 +27,13 @@ def _timed(fn, repeats):
 
 @benchmark("beam_workprecision", "Problem 9.1 work-precision: cantilever tip-deflection error against wall time")
 def workprecision(quick: bool) -> dict:
-    """Error |w - w_FEA,ref| / w_FEA,ref (converged continuum, 32 P2 elements across the height)
-    against the median wall time: the lattice routes (direct solve, damped dynamics, LAMMPS) are
+    """Error |w - w_FEA,ref| / w_FEA,ref (converged continuum of the same geometry: 32 P2 elements
+    across the height for the FEA route, 16 for the lattice routes, whose L/H moves slightly with
+    the rows) against the median wall time: the lattice routes (direct solve, damped dynamics, LAMMPS) are
     refined by rows (their error is the lattice's discreteness, ~1/Ny^2), the FEA by its mesh."""
     base = cases.load("beam.cantilever")
     P = lambda sc: sc.effects["load"].params["P"]
-    ref = get("skfem").run(base.override({"geometry.fea_cells": 32})).fields["deflection"][0] / P(base)
+    ref32 = get("skfem").run(base.override({"geometry.fea_cells": 32})).fields["deflection"][0] / P(base)
     plan = {"direct lattice solve": [4, 8, 16] if quick else [4, 8, 16, 32],
             "DEM dynamics (damped VV)": [4] if quick else [4, 8],
             "LAMMPS (CG minimise)": [4, 8] if quick else [4, 8, 16],
@@ -40,6 +41,7 @@ def workprecision(quick: bool) -> dict:
     rows, reps = [], 1 if quick else 3
     for route, values in plan.items():
         for v in values:
+            ref = ref32
             if route.startswith("FEA"):
                 s = base.override({"geometry.fea_cells": v})
                 get("skfem").run(s)  # the adapter caches solves: time a fresh, uncached one
@@ -59,9 +61,12 @@ def workprecision(quick: bool) -> dict:
                     continue
                 traj, wall = _timed(lambda: get(engine).run(s), 1 if route.startswith("DEM") else reps)
                 res = f"{v} rows"
+            if not route.startswith("FEA"):  # the continuum of the same geometry (L/H moves with rows)
+                ref = get("skfem").run(s.override({"geometry.fea_cells": 16})).fields["deflection"][0] / P(s)
             err = abs(traj.fields["deflection"][0] / P(s) - ref) / ref  # compliance: w / P
             rows.append(dict(route=route, resolution=res, error=float(err), median_s=wall))
-    notes = ["error against the converged plane-stress FEA (32 P2 elements across the height); the lattice "
+    notes = ["error against the converged plane-stress FEA of the same geometry (32 P2 elements across the "
+             "height for the FEA route, 16 (error 6e-5) for the lattice routes); the lattice "
              "routes converge to the continuum as 1/Ny^2, so their error is the lattice's, not the solver's",
              "DEM dynamics to sum|F|/sum|f_ext| < 1e-8, dt = 0.78 s (0.95 of 2/w_max), critical damping of mode 1",
              "wall times on this machine (2 shared cores); medians of repeats after a warm-up (FEA: one "
