@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh, splu
 
 from . import beam_lattice as bl

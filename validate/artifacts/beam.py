@@ -51,7 +51,7 @@ def _curve_figure(scene, runs, path):
     plt.close(fig)
 
 
-def render_pyvista(lat_x, lat_u, bonds, fea_p, fea_t, fea_u, scale, path) -> str:
+def render_pyvista(lat_x, lat_u, fea_p, fea_t, fea_u, scale, path) -> str:
     """Child-process render: FEA mesh (coloured by |u|) under the lattice sites, displaced x scale."""
     import pyvista as pv
 
@@ -128,8 +128,7 @@ def beam_artifacts(scene, out: Path) -> list:
     try:
         if fea is None:
             raise RuntimeError("no FEA field to render under the sites")
-        bonds = np.column_stack([lat.i, lat.j])
-        run_isolated(render_pyvista, lat.x, u, bonds, fp, ft, fu, scale, str(pic), timeout=120)
+        run_isolated(render_pyvista, lat.x, u, fp, ft, fu, scale, str(pic), timeout=120)
         if not pic.exists() or os.path.getsize(pic) == 0:
             raise RuntimeError("pyvista wrote no picture")
     except Exception as e:  # matplotlib fallback, with the reason on the caption
