@@ -143,3 +143,32 @@ def test_lattice_benchmark_runs():
     by = {r["lattice"]: r for r in out["rows"]}
     assert by["square NN cantilever, 4 rows"]["floppy"] > 0 and by["triangular cantilever, 4 rows"]["floppy"] == 0
     assert abs(by["FCC"]["packing"] - math.pi / (3 * math.sqrt(2))) < 1e-12
+
+
+def test_lammps_translation_saves_its_input():
+    s = _scene(**{"geometry.rows": 2, "geometry.aspect": 6.0})
+    if get("lammps").supports(s):
+        pytest.skip(get("lammps").supports(s))
+    t = get("lammps").run(s)
+    text = open(t.meta["input"]).read()
+    assert "bond_style harmonic" in text and "minimize" in text and "fix_modify load energy yes" in text
+    data = open(t.meta["input"].replace(".in", ".data")).read()
+    assert "1 0.5 1" in data  # bond type 1: K = k/2 = 0.5, r0 = a = 1
+    from validate.observables import observe
+    assert observe("direct_difference", t, s) < 1e-4
+
+
+def test_artifacts_write_pictures_and_vtu(tmp_path):
+    import meshio
+
+    from validate.artifacts import ARTIFACTS
+
+    s = _scene(**{"geometry.rows": 2, "geometry.aspect": 6.0})
+    items = ARTIFACTS.load().get("beam")(s, tmp_path)
+    paths = {p.name: p for _, p in items}
+    assert {"deflection.png", "deformed.png", "lattice.vtu", "fea.vtu"} <= set(paths), paths
+    lat, _ = rb.build(s)
+    m = meshio.read(paths["lattice.vtu"])
+    assert len(m.points) == lat.n and m.point_data["displacement"].shape == (lat.n, 3)
+    assert len(meshio.read(paths["fea.vtu"]).cells_dict["triangle"]) > 0
+    assert all(paths[n].stat().st_size > 1000 for n in ("deflection.png", "deformed.png"))
