@@ -1,0 +1,327 @@
+"""Bond-based peridynamics, the prototype microelastic brittle (PMB) material (chapter 10.1.2).
+
+Solid mechanics in integral form, rho u''(x) = int_H f(u' - u, x' - x) dV' + b (Silling 2000,
+J. Mech. Phys. Solids 48:175), with the integral replaced by a sum over particles on a simple
+cubic lattice of spacing a (m): every particle i has volume V_i = a^3 and interacts through bonds
+with the particles of its family H_i (|xi| <= delta in the reference configuration). PMB bond
+force density |f| = c s, stretch s = (|eta + xi| - |xi|) / |xi|, micromodulus from the bulk
+modulus c = 18 K / (pi delta^4) (3D, Silling & Askari 2005, Comput. Struct. 83:1526). Fracture:
+a bond breaks for good when s > min(s0_i, s0_j), s0_i = s00 - alpha s_min,i, with
+s00 = sqrt(5 G0 / (9 K delta)) from the fracture energy G0 (J/m^2). Damage per particle
+phi_i = 1 - (live family volume) / (family volume). Time: the chapter's integrators, velocity
+Verlet (10.19) for dynamics; "static" solves the linearised problem K u = 0 with the grips
+prescribed (the small-displacement limit of PMB).
+
+Geometry: a box of sites x = lo + (i + 1/2) a; optional periodic axes; an optional notch
+(a through-thickness slot of removed particles). State x, v (N, 3) in m, m/s.
+Start-up as LAMMPS with a leading `run 0` (../shared/LAMMPS-NOTES.md): the family exists at the
+first force evaluation (at x0, stretch 0, so s0 = s00 there and bonds can break from step 1 on).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from . import effects as fx
+from . import peri_bonds as pb
+from .integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, integrate
+from .preflight import Limit
+from .schema import Field, SceneError, positive
+from .trajectory import Trajectory
+
+AXES = "xyz"
+
+METHOD = fx.method(
+    "peridynamics", "Bond-based peridynamics (PMB): elasticity, waves and fracture", chapter="10.1.2",
+    stages=("bonds", "contact", "grips"),
+    sections={
+        "geometry": {
+            "spacing": positive("lattice spacing a, m"),
+            "size": Field("floats", doc="box lengths [Lx, Ly, Lz], m; sites per axis round(L/a)", low=0.0),
+            "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)"),
+            "horizon_ratio": positive("horizon delta / a (m = 3.015 is the LAMMPS example)", 3.015),
+            "density": positive("mass density rho, kg/m^3"),
+            "periodic": Field("str", "", "periodic axes, e.g. 'x' or 'xyz'"),
+            "notch": Field("floats", None, "slot of removed sites [x0, x1, y0, y1], m (all z)"),
+        },
+        "initial": {
+            "velocity": Field("str", "zero", "initial velocity field",
+                              ("zero", "expansion", "wave", "random")),
+            "amplitude": Field("float", 0.0, "wave or random velocity amplitude, m/s"),
+            "rate": Field("float", 0.0, "expansion: v = rate (x - centre), 1/s"),
+            "mode": Field("int", 1, "wave: v_x = amplitude sin(2 pi mode x / Lx)", low=0),
+            "seed": Field("int", 0, "random seed"),
+        },
+        "time": {
+            "integrator": Field("str", "velocity_verlet", "time integrator, or 'static' (linear solve)",
+                                tuple(INTEGRATORS) + ("static",)),
+            "dt": positive("time step h, s", 1.0),
+            "t_end": positive("end time, s", 1.0),
+            "sample_every": Field("int", 1, "steps between samples", low=0),
+            "blowup": Field("float", 1e6, "divergence when |E| exceeds blowup * |E0|", low=1.0),
+        },
+    },
+)
+
+
+class Body:
+    """Particles and bond family: x0 (N,3) m, vol (N,) m^3, rho, box (3,), periodic (3,) bool,
+    a, delta (m), bonds bi, bj, r0, lam (B,) (half list)."""
+
+    def __init__(self, scene):
+        g = scene.geometry
+        self.a = a = g["spacing"]
+        if len(g["size"]) != 3 or len(g["count"]) != 3:
+            raise SceneError(scene.path, "geometry.size", "needs three entries [Lx, Ly, Lz]")
+        self.n = np.array([c if c > 0 else max(1, int(round(L / a))) for L, c in zip(g["size"], g["count"])])
+        self.box = self.n * a
+        bad = set(g["periodic"]) - set(AXES)
+        if bad:
+            raise SceneError(scene.path, "geometry.periodic", f"unknown axes {sorted(bad)}", list(AXES))
+        self.periodic = np.array([ax in g["periodic"] for ax in AXES])
+        self.delta = g["horizon_ratio"] * a
+        self.rho = g["density"]
+        x0 = pb.lattice(self.n, a)
+        if g["notch"] is not None:
+            if len(g["notch"]) != 4:
+                raise SceneError(scene.path, "geometry.notch", "needs [x0, x1, y0, y1]")
+            x_lo, x_hi, y_lo, y_hi = g["notch"]
+            cut = (x0[:, 0] > x_lo) & (x0[:, 0] < x_hi) & (x0[:, 1] > y_lo) & (x0[:, 1] < y_hi)
+            x0 = x0[~cut]
+        self.x0 = x0
+        self.vol = np.full(len(x0), a ** 3)
+        try:
+            self.bi, self.bj, self.r0, self.lam = pb.family(x0, self.delta, a, self.box, self.periodic)
+        except ValueError as e:
+            raise SceneError(scene.path, "geometry.size", str(e)) from None
+        self.N, self.B = len(x0), len(self.bi)
+        self.grip = np.zeros(self.N, bool)  # particles whose motion is prescribed
+        self.grip_u = np.zeros((self.N, 3))  # prescribed displacement (static grips)
+        self.types = np.ones(self.N, int)  # 1 free, 2 lower grip, 3 upper grip (LAMMPS types)
+
+
+def micromodulus(K: float, delta: float) -> float:
+    """c = 18 K / (pi delta^4), N/m^6 (3D PMB; Silling & Askari 2005)."""
+    return 18.0 * K / (np.pi * delta ** 4)
+
+
+def critical_stretch(G0: float, K: float, delta: float) -> float:
+    """s0 = sqrt(5 G0 / (9 K delta)): the energy of the bonds crossing a unit area equals G0."""
+    return float(np.sqrt(5.0 * G0 / (9.0 * K * delta)))
+
+
+# --- effects ---------------------------------------------------------------------------------
+
+@fx.term("peridynamics", "bonds", "pmb", stage="bonds", needs=("bonds",),
+         params={"bulk_modulus": positive("bulk modulus K, Pa (E = 3K/2 at nu = 1/4)")})
+def pmb_bonds(p, body):
+    """PMB bonds: force density c s per bond along the deformed bond, c = 18K/(pi delta^4)."""
+    c = micromodulus(p["bulk_modulus"], body.delta)
+    return dict(c=c)
+
+
+@fx.term("peridynamics", "fracture", "critical_stretch", stage="bonds",
+         params={"s00": Field("float", None, "critical stretch s00 (or give G0)", low=0.0),
+                 "G0": Field("float", None, "fracture energy G0, J/m^2 -> s00 = sqrt(5G0/(9K delta))", low=0.0),
+                 "alpha": Field("float", 0.0, "s0 = s00 - alpha s_min (Silling & Askari 2005)",
+                                low=0.0, low_inclusive=True)})
+def fracture(p, body):
+    """Critical-stretch bond breaking, irreversible; s0_i = max_live(s00 - alpha s)."""
+    return dict(s00=p["s00"], G0=p["G0"], alpha=p["alpha"])
+
+
+@fx.term("peridynamics", "contact", "short_range", stage="contact", needs=("pairs",))
+def contact(p, body):
+    """LAMMPS peri/pmb's short-range repulsion for r < min(0.9 r0, 1.35 a) (EMU manual 2005)."""
+    return dict()
+
+
+GRIP = {"axis": Field("str", "x", "axis the grips pull along", tuple(AXES)),
+        "layers": Field("int", 3, "lattice layers in each grip (lower and upper end)", low=0)}
+
+
+@fx.term("peridynamics", "grips", "velocity", stage="grips",
+         params=dict(GRIP, velocity=Field("float", doc="upper grip moves at +velocity, lower at -velocity, m/s")))
+def velocity_grips(p, body):
+    """Prescribed-velocity layers: zero force (LAMMPS fix setforce 0 0 0), constant velocity."""
+    return _grips(p, body)
+
+
+@fx.term("peridynamics", "grips", "displacement", stage="grips",
+         params=dict(GRIP, strain=Field("float", doc="upper grip displaced by strain * L_free, lower fixed")))
+def displacement_grips(p, body):
+    """Prescribed-displacement layers (static solve): lower grip u = 0, upper u = strain L_free e_axis,
+    both clamped laterally; L_free is the length between the grips."""
+    return _grips(p, body)
+
+
+def _grips(p, body):
+    ax = AXES.index(p["axis"])
+    s = body.x0[:, ax]
+    lo, hi = s < p["layers"] * body.a, s > body.box[ax] - p["layers"] * body.a
+    body.grip |= lo | hi
+    body.types[lo], body.types[hi] = 2, 3
+    L_free = body.box[ax] - 2 * p["layers"] * body.a
+    if "strain" in p:
+        body.grip_u[hi, ax] = p["strain"] * L_free
+    return dict(axis=ax, lower=lo, upper=hi, L_free=L_free, x_face=p["layers"] * body.a)
+
+
+# --- engine ------------------------------------------------------------------------------------
+
+def material(scene, body):
+    """(c N/m^6, s00, alpha, breaks) from the declared effects; s00 from G0 when given."""
+    if "bonds" not in scene.effects:
+        raise SceneError(scene.path, "effects.bonds", "peridynamics needs [effects.bonds]", ["pmb"])
+    K = scene.effects["bonds"].params["bulk_modulus"]
+    c = micromodulus(K, body.delta)
+    if "fracture" not in scene.effects:
+        return c, np.inf, 0.0, False
+    fp = scene.effects["fracture"].params
+    if (fp["s00"] is None) == (fp["G0"] is None):
+        raise SceneError(scene.path, "effects.fracture", "give exactly one of s00 and G0", ["s00", "G0"])
+    s00 = fp["s00"] if fp["s00"] is not None else critical_stretch(fp["G0"], K, body.delta)
+    return c, s00, fp["alpha"], True
+
+
+def initial_velocity(scene, body):
+    """Initial velocities (N, 3), m/s, from [initial]; grips get their prescribed velocity."""
+    ini, x0, v = scene.initial, body.x0, np.zeros_like(body.x0)
+    kind = ini["velocity"]
+    if kind == "expansion":
+        v = ini["rate"] * (x0 - 0.5 * body.box)
+    elif kind == "wave":
+        v[:, 0] = ini["amplitude"] * np.sin(2 * np.pi * ini["mode"] * x0[:, 0] / body.box[0])
+    elif kind == "random":
+        v = ini["amplitude"] * np.random.default_rng(ini["seed"]).uniform(-1.0, 1.0, x0.shape)
+    g = scene.effects.get("grips")
+    if g is not None and g.model == "velocity":
+        ax = AXES.index(g.params["axis"])
+        v[body.types == 2] = 0.0
+        v[body.types == 3] = 0.0
+        v[body.types == 2, ax] = -g.params["velocity"]
+        v[body.types == 3, ax] = g.params["velocity"]
+    return v
+
+
+def build(scene):
+    """Body, terms, material and the force closure of the scene."""
+    body = Body(scene)
+    terms = fx.build_terms(scene, body)
+    c, s00, alpha, breaks = material(scene, body)
+    return body, terms, c, s00, alpha, breaks
+
+
+def simulate(scene) -> Trajectory:
+    """Run the scene: velocity Verlet (10.19) or another integrator, or the static linear solve.
+
+    Trajectory: x, v (S, N, 3); fields["damage"] (S, N); energy (S,) kinetic + bond energy, J
+    (energy put in by the grips and dissipated by breaking bonds is not in it).
+    """
+    t0 = time.perf_counter()
+    body, terms, c, s00, alpha, breaks = build(scene)
+    if scene.time["integrator"] == "static":
+        return _static(scene, body, terms, c, t0)
+    tm = scene.time
+    dt, n_steps = tm["dt"], max(1, int(round(tm["t_end"] / tm["dt"])))
+    idx = sorted(set(range(0, n_steps + 1, tm["sample_every"])) | {n_steps})
+    names = {t.spec.effect for t in terms}
+    alive = np.ones(body.B, bool)
+    broke_at = np.full(body.B, np.iinfo(np.int64).max)
+    st = dict(s0=np.full(body.N, pb.DBL_MAX), evals=0)
+    free = (~body.grip)[:, None]
+    periodic = body.periodic.copy()
+
+    def accel(x, v):
+        before = alive.copy()
+        f, s0_new, nb = pb.pmb_force(x, body.bi, body.bj, body.r0, body.lam, body.vol, alive,
+                                     st["s0"], c, s00, alpha, body.box, periodic, breaks)
+        st["s0"] = s0_new
+        if nb:
+            broke_at[before & ~alive] = st["evals"]
+        if "contact" in names:
+            f = f + pb.contact_force(x, body.x0, body.vol, c, body.delta, body.a, body.box, periodic)
+        st["evals"] += 1
+        return np.where(free, f / body.rho, 0.0)
+
+    def energy(x, v):
+        if x.ndim == 2:
+            return _energy(x, v, alive)
+        return np.array([_energy(x[k], v[k], broke_at > idx[k]) for k in range(len(x))])
+
+    def _energy(x, v, live):
+        kin = 0.5 * float((body.rho * body.vol[:, None] * v * v).sum())
+        return kin + pb.pmb_energy(x, body.bi, body.bj, body.r0, body.lam, body.vol, live, c,
+                                   body.box, periodic)
+
+    v0 = initial_velocity(scene, body)
+    setup = time.perf_counter() - t0
+    t, x, v, e, run_s = integrate(body.x0.copy(), v0, accel, energy, dt, n_steps, tm["integrator"],
+                                  tm["sample_every"], tm["blowup"])
+    dmg = np.stack([pb.damage(body.bi, body.bj, body.vol, broke_at > k, body.N) for k in idx])
+    return Trajectory(t, x, v, e, fields=dict(damage=dmg),
+                      meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, bonds=body.B,
+                                particles=body.N, s00=s00, broken=int((~alive).sum()),
+                                bond_steps_per_s=body.B * n_steps / max(run_s, 1e-300),
+                                terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in terms], notes=[]))
+
+
+def _static(scene, body, terms, c, t0):
+    """Linear static solve K u = 0 with the grip displacements prescribed (conjugate gradients)."""
+    import scipy.sparse.linalg as sla
+
+    if "grips" not in scene.effects or scene.effects["grips"].model != "displacement":
+        raise SceneError(scene.path, "time.integrator", "'static' needs [effects.grips] model = 'displacement'")
+    K = pb.stiffness(body.x0, body.bi, body.bj, body.r0, body.lam, body.vol, c, body.box, body.periodic)
+    fixed = np.repeat(body.grip, 3)
+    ug = body.grip_u.ravel()
+    Kff = K[~fixed][:, ~fixed].tocsr()
+    rhs = -(K[~fixed][:, fixed] @ ug[fixed])
+    setup = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    d = Kff.diagonal()
+    M = sla.LinearOperator(Kff.shape, matvec=lambda r: r / d)
+    uf, info = sla.cg(Kff, rhs, rtol=1e-11, atol=0.0, maxiter=20000, M=M)
+    if info != 0:
+        raise RuntimeError(f"static solve: conjugate gradients did not converge (info {info})")
+    u = ug.copy()
+    u[~fixed] = uf
+    x = np.stack([body.x0, body.x0 + u.reshape(-1, 3)])
+    return Trajectory(np.array([0.0, 1.0]), x, np.zeros_like(x), None,
+                      fields=dict(damage=np.zeros((2, body.N))),
+                      meta=dict(steps=0, setup_s=setup, run_s=time.perf_counter() - t1, bonds=body.B,
+                                particles=body.N, terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in terms],
+                                notes=["linearised PMB (small displacements), CG to rtol 1e-11"]))
+
+
+def omega_max(scene) -> float:
+    """Largest angular frequency of the linearised PMB lattice, rad/s (free particles only)."""
+    from scipy.sparse.linalg import eigsh
+
+    body, terms, c, *_ = build(scene)
+    K = pb.stiffness(body.x0, body.bi, body.bj, body.r0, body.lam, body.vol, c, body.box, body.periodic)
+    free = np.repeat(~body.grip, 3)
+    A = K[free][:, free] / body.rho
+    if A.shape[0] <= 1500:
+        return float(np.sqrt(max(np.linalg.eigvalsh(A.toarray()).max(), 0.0)))
+    return float(np.sqrt(max(eigsh(A, k=1, which="LA", return_eigenvectors=False)[0], 0.0)))
+
+
+def preflight(scene) -> list[Limit]:
+    """Silling-Askari stable step dt < min_i sqrt(2 rho / sum_j V_j c lam / |xi|) (2005, eq. 14).
+
+    A Gershgorin bound on w_max of the linearised lattice: sufficient for velocity Verlet
+    (h w_max < 2, eq. 10.19), conservative by the ratio shown in the stability case.
+    """
+    if scene.time["integrator"] == "static":
+        return []
+    body, terms, c, *_ = build(scene)
+    name, dt = scene.time["integrator"], scene.time["dt"]
+    bound = pb.silling_askari_dt(body.bi, body.bj, body.r0, body.lam, body.vol, c, body.rho, body.N)
+    if STABLE_H_OMEGA[name] == 0.0:
+        return [Limit("time.dt", dt, np.inf, refuse=False,
+                      reason=f"{name} (eq. {EQUATION[name]}) is unstable at every dt on elastic bonds")]
+    return [Limit("time.dt", dt, bound,
+                  f"the Silling-Askari stable time step sqrt(2 rho / sum_j V_j C_ij) = {bound:.6g} s "
+                  f"(Silling & Askari 2005, eq. 14) for {name} (eq. {EQUATION[name]})")]
