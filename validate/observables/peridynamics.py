@@ -1,0 +1,168 @@
+"""Observables of bond-based peridynamics (reference.peridynamics), shared by every engine.
+
+Positions are compared with the minimum-image convention on periodic axes (LAMMPS wraps atoms
+into the box). Cross-engine observables run the LAMMPS engine on the same scene themselves
+(cached per scene), so they are meaningful on the reference engine's row.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from reference import peridynamics as pd
+from reference.peri_bonds import minimum_image
+from . import observable
+
+_LAMMPS: dict = {}
+
+
+def _body(scene):
+    return pd.Body(scene)
+
+
+def _disp(traj, scene, body=None):
+    """Displacements u (S, N, 3) from the reference sites, minimum image on periodic axes."""
+    body = body or _body(scene)
+    return minimum_image(traj.x - body.x0, body.box, body.periodic)
+
+
+def lammps_run(scene):
+    """The LAMMPS trajectory of this scene (one run per scene and process)."""
+    from validate.adapters import get
+
+    key = json.dumps(scene.raw, sort_keys=True, default=str)
+    if key not in _LAMMPS:
+        _LAMMPS.clear()
+        _LAMMPS[key] = get("lammps").run(scene)
+    return _LAMMPS[key]
+
+
+@observable("position_diff_lammps", method="peridynamics")
+def position_diff_lammps(traj, scene) -> float:
+    """max_{t,i} |x_ref - x_lammps| / max_{t,i} |x_ref|: relative position difference (no units)."""
+    body = _body(scene)
+    other = lammps_run(scene)
+    d = minimum_image(traj.x - other.x, body.box, body.periodic)
+    return float(np.abs(d).max() / np.abs(traj.x).max())
+
+
+@observable("displacement_diff_lammps", method="peridynamics")
+def displacement_diff_lammps(traj, scene) -> float:
+    """max_{t,i} |x_ref - x_lammps| / max_{t,i} |u_ref|: the difference relative to the motion."""
+    body = _body(scene)
+    other = lammps_run(scene)
+    d = minimum_image(traj.x - other.x, body.box, body.periodic)
+    return float(np.abs(d).max() / max(np.abs(_disp(traj, scene, body)).max(), 1e-300))
+
+
+@observable("damage_diff_lammps", method="peridynamics")
+def damage_diff_lammps(traj, scene) -> float:
+    """max_{t,i} |damage_ref - damage_lammps| (0 when the same bonds broke at the same samples)."""
+    return float(np.abs(traj.fields["damage"] - lammps_run(scene).fields["damage"]).max())
+
+
+@observable("damage_mismatch_lammps", method="peridynamics")
+def damage_mismatch_lammps(traj, scene) -> float:
+    """Fraction of particles whose final damage differs between the reference and LAMMPS."""
+    return float(np.mean(traj.fields["damage"][-1] != lammps_run(scene).fields["damage"][-1]))
+
+
+@observable("max_damage", method="peridynamics")
+def max_damage(traj, scene) -> float:
+    """max_i damage at the end (0: no bond broke)."""
+    return float(traj.fields["damage"][-1].max())
+
+
+@observable("mean_damage", method="peridynamics")
+def mean_damage(traj, scene) -> float:
+    """Mean particle damage at the end (the broken share of the family volume)."""
+    return float(traj.fields["damage"][-1].mean())
+
+
+@observable("center_damage", method="peridynamics")
+def center_damage(traj, scene) -> float:
+    """Damage at the end of the particle nearest the box centre."""
+    body = _body(scene)
+    i = int(np.argmin(((body.x0 - 0.5 * body.box) ** 2).sum(1)))
+    return float(traj.fields["damage"][-1][i])
+
+
+@observable("crack_length", method="peridynamics")
+def crack_length(traj, scene) -> float:
+    """Extent along x beyond the notch tip of particles with damage >= 0.4 at the end, m."""
+    body = _body(scene)
+    notch = scene.geometry["notch"]
+    if notch is None:
+        raise ValueError(f"{scene.path}: crack_length needs geometry.notch")
+    hit = traj.fields["damage"][-1] >= 0.4
+    if not hit.any():
+        return 0.0
+    return float(max(body.x0[hit, 0].max() - notch[1], 0.0))
+
+
+def _standing_amplitude(traj, scene):
+    """xi(t) = sum_i u_x sin(k x_i) / sum_i sin^2(k x_i) of the initial wave mode, m."""
+    body = _body(scene)
+    k = 2 * np.pi * scene.initial["mode"] / body.box[0]
+    phi = np.sin(k * body.x0[:, 0])
+    return _disp(traj, scene, body)[..., 0] @ phi / (phi @ phi), k
+
+
+@observable("wave_speed", method="peridynamics")
+def wave_speed(traj, scene) -> float:
+    """Phase speed w/k of the initial standing wave v_x = A sin(kx), m/s.
+
+    xi(t) = (A/w) sin(w t): w from its zero crossings (linear interpolation), the first at t = 0.
+    """
+    if scene.initial["velocity"] != "wave" or not pd.Body(scene).periodic[0]:
+        raise ValueError(f"{scene.path}: wave_speed needs initial.velocity = 'wave' on a box periodic in x")
+    xi, k = _standing_amplitude(traj, scene)
+    s = np.flatnonzero(np.sign(xi[1:-1]) * np.sign(xi[2:]) < 0) + 1
+    if len(s) < 1:
+        raise ValueError(f"{scene.path}: wave_speed: no zero crossing after t = 0; run longer")
+    tc = traj.t[s] - xi[s] * (traj.t[s + 1] - traj.t[s]) / (xi[s + 1] - xi[s])
+    omega = np.pi * len(tc) / tc[-1]
+    return float(omega / k)
+
+
+@observable("wave_field_error", method="peridynamics")
+def wave_field_error(traj, scene) -> float:
+    """max_i |u_x - u_classical| / (A/w) at the end: the elastic field against the classical
+    standing wave u = (A/w) sin(kx) sin(wt), w = k sqrt(C11/rho), C11 = 9K/5 (nu = 1/4)."""
+    body = _body(scene)
+    K = scene.effects["bonds"].params["bulk_modulus"]
+    k = 2 * np.pi * scene.initial["mode"] / body.box[0]
+    w = k * np.sqrt(1.8 * K / body.rho)
+    amp = scene.initial["amplitude"] / w
+    ref = amp * np.sin(k * body.x0[:, 0]) * np.sin(w * traj.t[-1])
+    return float(np.abs(_disp(traj, scene, body)[-1, :, 0] - ref).max() / amp)
+
+
+@observable("fe_displacement_error", method="peridynamics")
+def fe_displacement_error(traj, scene) -> float:
+    """||u_PD - u_FE||_2 / ||u_FE||_2 over the particles between the grips: PD against
+    scikit-fem linear elasticity with E = 3K/2, nu = 1/4 (validate.analytic.peridynamics_fe)."""
+    from validate.analytic.peridynamics_fe import fe_displacement
+
+    body = _body(scene)
+    u = _disp(traj, scene, body)[-1]
+    ax = "xyz".index(scene.effects["grips"].params["axis"])
+    free = ~body.grip
+    ref = fe_displacement(scene, body.x0[free])
+    del ax
+    return float(np.linalg.norm(u[free] - ref) / np.linalg.norm(ref))
+
+
+@observable("energy_ratio", method="peridynamics")
+def energy_ratio(traj, scene) -> float:
+    """max_t E(t) / E(0): the stability criterion of an unloaded, unbroken body (1 when bounded)."""
+    return float(np.max(traj.energy) / traj.energy[0])
+
+
+@observable("silling_askari_ratio", method="peridynamics")
+def silling_askari_ratio(traj, scene) -> float:
+    """dt_SA / (2 / w_max): the Silling-Askari step over velocity Verlet's exact linear limit."""
+    from validate.analytic.peridynamics import dt_linear, dt_silling_askari
+
+    return float(dt_silling_askari(scene) / dt_linear(scene))
