@@ -138,7 +138,7 @@ def contact(p, body):
 
 
 GRIP = {"axis": Field("str", "x", "axis the grips pull along", tuple(AXES)),
-        "layers": Field("int", 3, "lattice layers in each grip (lower and upper end)", low=0)}
+        "thickness": positive("thickness of each grip (lower and upper end), m; layers = round(thickness / a)")}
 
 
 @fx.term("peridynamics", "grips", "velocity", stage="grips",
@@ -159,13 +159,14 @@ def displacement_grips(p, body):
 def _grips(p, body):
     ax = AXES.index(p["axis"])
     s = body.x0[:, ax]
-    lo, hi = s < p["layers"] * body.a, s > body.box[ax] - p["layers"] * body.a
+    layers = max(1, int(round(p["thickness"] / body.a)))
+    lo, hi = s < layers * body.a, s > body.box[ax] - layers * body.a
     body.grip |= lo | hi
     body.types[lo], body.types[hi] = 2, 3
-    L_free = body.box[ax] - 2 * p["layers"] * body.a
+    L_free = body.box[ax] - 2 * layers * body.a
     if "strain" in p:
         body.grip_u[hi, ax] = p["strain"] * L_free
-    return dict(axis=ax, lower=lo, upper=hi, L_free=L_free, x_face=p["layers"] * body.a)
+    return dict(axis=ax, lower=lo, upper=hi, L_free=L_free, x_face=layers * body.a)
 
 
 # --- engine ------------------------------------------------------------------------------------

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import functools
 
-FE_CELLS = 8  # P2 cells across the half width (the FE error is checked in tests)
+# P2 cells across the half width: 4 differ from 8 by 4.9e-4 (relative L2 at the PD sites of
+# a = 0.25 mm), 6 from 8 by 1.7e-4, far below the PD errors (> 1e-2) this reference measures.
+FE_CELLS = 4
 
 import numpy as np
 
@@ -74,7 +76,7 @@ def fe_displacement(scene, points):
     if g is None or g.model != "displacement" or g.params["axis"] != "x":
         raise ValueError(f"{scene.path}: the FE reference needs [effects.grips] model = 'displacement', axis = 'x'")
     body = pd.Body(scene)
-    x_face = g.params["layers"] * body.a
+    x_face = max(1, int(round(g.params["thickness"] / body.a))) * body.a
     L = body.box[0] - 2 * x_face
     q = np.asarray(points, float) - np.array([x_face, 0.0, 0.0])
     return displacement(q, L, body.box[1], body.box[2], g.params["strain"], 0.25, FE_CELLS)

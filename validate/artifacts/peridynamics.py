@@ -1,0 +1,127 @@
+"""Peridynamics artifacts: damage pictures (pyvista, off-screen, in a child process), a VTU
+series for ParaView (meshio: points with damage, displacement, velocity per sample, plus a .pvd
+collection), and the dispersion curve of the wave case (matplotlib)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from reference import peridynamics as pd
+from . import artifact
+
+
+def _damage_png(points, damage, path, title):
+    """Render particles coloured by damage to `path` with pyvista off-screen (child process)."""
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    cloud = pv.PolyData(np.asarray(points, float))
+    cloud["damage"] = np.asarray(damage, float)
+    p = pv.Plotter(off_screen=True, window_size=(900, 800))
+    p.add_points(cloud, scalars="damage", cmap="inferno", clim=(0.0, 1.0), point_size=7,
+                 render_points_as_spheres=True, scalar_bar_args=dict(title="damage"))
+    p.add_text(title, font_size=10)
+    p.view_xy()
+    tmp = str(path) + ".tmp.png"
+    p.screenshot(tmp)
+    p.close()
+    os.replace(tmp, path)
+    return str(path)
+
+
+def write_vtu_series(traj, out: Path, stem: str, x0):
+    """One VTU per sample (vertex cells) with damage, displacement and velocity, and a .pvd."""
+    import meshio
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = traj.x.shape[1]
+    cells = [("vertex", np.arange(n).reshape(-1, 1))]
+    entries = []
+    for k, t in enumerate(traj.t):
+        name = f"{stem}_{k:04d}.vtu"
+        data = {"damage": traj.fields["damage"][k], "displacement": traj.x[k] - x0, "velocity": traj.v[k]}
+        tmp = out / (name + ".tmp")
+        meshio.write(tmp, meshio.Mesh(traj.x[k], cells, point_data=data), file_format="vtu")
+        os.replace(tmp, out / name)
+        entries.append(f'    <DataSet timestep="{t:.9g}" file="{name}"/>')
+    pvd = out / f"{stem}.pvd"
+    pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+                   + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
+    return pvd
+
+
+def _dispersion_png(scene, traj, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from validate.analytic.peridynamics import lattice_dispersion, longitudinal_speed
+    from validate.observables.peridynamics import wave_speed
+
+    body = pd.Body(scene)
+    k = np.linspace(2 * np.pi / body.box[0], np.pi / body.a, 200)
+    c0 = longitudinal_speed(scene)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(k * body.delta, lattice_dispersion(scene, k) / c0, label="linearised PMB lattice (exact)")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--", label="classical sqrt(C11/rho)")
+    ax.axhline(np.sqrt(1.5 / 1.8), color="gray", lw=0.8, ls=":", label="thin bar sqrt(E/rho)")
+    km = 2 * np.pi * scene.initial["mode"] / body.box[0]
+    ax.plot([km * body.delta], [wave_speed(traj, scene) / c0], "o", color="C3", label="measured (reference run)")
+    ax.set_xlabel("k delta")
+    ax.set_ylabel("phase speed / sqrt(C11/rho)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"PMB dispersion, delta = {scene.geometry['horizon_ratio']:g} a")
+    fig.tight_layout()
+    tmp = str(path) + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+@artifact("peridynamics")
+def peridynamics_artifacts(scene, out: Path):
+    from validate.adapters.child import run_isolated
+    from validate.adapters.reference import ADAPTER
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = scene.id.split(".")[-1]
+    shown = []
+    if "fracture" in scene.effects:
+        traj = ADAPTER.run(scene)
+        x0 = pd.Body(scene).x0
+        png = out / f"{stem}_damage.png"
+        title = f"{scene.id}: damage at t = {traj.t[-1] * 1e6:.2f} us (reference)"
+        try:
+            run_isolated(_damage_png, traj.x[-1], traj.fields["damage"][-1], str(png), title, timeout=300)
+        except Exception as e:  # no off-screen OpenGL: a matplotlib scatter instead, saying why
+            _damage_matplotlib(traj.x[-1], traj.fields["damage"][-1], png, title + f" [pyvista failed: {e}]")
+        shown.append(("damage (pyvista, off-screen)", png))
+        pvd = write_vtu_series(traj, out / f"{stem}_vtu", stem, x0)
+        shown.append(("VTU series for ParaView (.pvd)", pvd))
+    elif scene.initial["velocity"] == "wave":
+        traj = ADAPTER.run(scene)
+        png = out / f"{stem}_dispersion.png"
+        _dispersion_png(scene, traj, png)
+        shown.append(("dispersion: measured speed and the lattice relation", png))
+    return shown
+
+
+def _damage_matplotlib(points, damage, path, title):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 5.5))
+    sc = ax.scatter(points[:, 0], points[:, 1], c=damage, s=6, cmap="inferno", vmin=0, vmax=1)
+    fig.colorbar(sc, label="damage")
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=8)
+    tmp = str(path) + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
