@@ -65,6 +65,13 @@ METHOD = fx.method(
 )
 
 
+def geometry_meta(body) -> dict:
+    """What observables need of the particles, carried in Trajectory.meta["geometry"] (a sweep
+    may hand observables its base scene, so they read the run's own geometry from here)."""
+    return dict(x0=body.x0, box=body.box, periodic=body.periodic, grip=body.grip, a=body.a,
+                delta=body.delta, rho=body.rho)
+
+
 class Body:
     """Particles and bond family: x0 (N,3) m, vol (N,) m^3, rho, box (3,), periodic (3,) bool,
     a, delta (m), bonds bi, bj, r0, lam (B,) (half list)."""
@@ -263,6 +270,7 @@ def simulate(scene) -> Trajectory:
     dmg = np.stack([pb.damage(body.bi, body.bj, body.vol, broke_at > k, body.N) for k in idx])
     return Trajectory(t, x, v, e, fields=dict(damage=dmg),
                       meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, bonds=body.B,
+                                geometry=geometry_meta(body),
                                 particles=body.N, s00=s00, broken=int((~alive).sum()),
                                 bond_steps_per_s=body.B * n_steps / max(run_s, 1e-300),
                                 terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in terms], notes=[]))
@@ -292,6 +300,7 @@ def _static(scene, body, terms, c, t0):
     return Trajectory(np.array([0.0, 1.0]), x, np.zeros_like(x), None,
                       fields=dict(damage=np.zeros((2, body.N))),
                       meta=dict(steps=0, setup_s=setup, run_s=time.perf_counter() - t1, bonds=body.B,
+                                geometry=geometry_meta(body),
                                 particles=body.N, terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in terms],
                                 notes=["linearised PMB (small displacements), CG to rtol 1e-11"]))
 

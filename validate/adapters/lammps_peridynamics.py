@@ -101,4 +101,5 @@ def run(scene) -> Trajectory:
     return Trajectory(t, x, v, None, fields=dict(damage=out["damage"][..., 0]),
                       meta=dict(engine="lammps", steps=n_steps, dt=tm["dt"], setup_s=t1 - t0, run_s=run_s,
                                 bonds=body.B, particles=body.N, input=str(inp), notes=notes,
+                                geometry=pd.geometry_meta(body),
                                 bond_steps_per_s=body.B * n_steps / max(run_s, 1e-300)))

@@ -17,13 +17,20 @@ from . import observable
 _LAMMPS: dict = {}
 
 
-def _body(scene):
-    return pd.Body(scene)
+class _Geometry:
+    def __init__(self, d):
+        self.__dict__.update(d)
+
+
+def _body(traj, scene):
+    """The run's own particles (Trajectory.meta["geometry"]), else rebuilt from the scene."""
+    g = traj.meta.get("geometry")
+    return _Geometry(g) if g is not None else _Geometry(pd.geometry_meta(pd.Body(scene)))
 
 
 def _disp(traj, scene, body=None):
     """Displacements u (S, N, 3) from the reference sites, minimum image on periodic axes."""
-    body = body or _body(scene)
+    body = body or _body(traj, scene)
     return minimum_image(traj.x - body.x0, body.box, body.periodic)
 
 
@@ -41,7 +48,7 @@ def lammps_run(scene):
 @observable("position_diff_lammps", method="peridynamics")
 def position_diff_lammps(traj, scene) -> float:
     """max_{t,i} |x_ref - x_lammps| / max_{t,i} |x_ref|: relative position difference (no units)."""
-    body = _body(scene)
+    body = _body(traj, scene)
     other = lammps_run(scene)
     d = minimum_image(traj.x - other.x, body.box, body.periodic)
     return float(np.abs(d).max() / np.abs(traj.x).max())
@@ -50,7 +57,7 @@ def position_diff_lammps(traj, scene) -> float:
 @observable("displacement_diff_lammps", method="peridynamics")
 def displacement_diff_lammps(traj, scene) -> float:
     """max_{t,i} |x_ref - x_lammps| / max_{t,i} |u_ref|: the difference relative to the motion."""
-    body = _body(scene)
+    body = _body(traj, scene)
     other = lammps_run(scene)
     d = minimum_image(traj.x - other.x, body.box, body.periodic)
     return float(np.abs(d).max() / max(np.abs(_disp(traj, scene, body)).max(), 1e-300))
@@ -83,7 +90,7 @@ def mean_damage(traj, scene) -> float:
 @observable("center_damage", method="peridynamics")
 def center_damage(traj, scene) -> float:
     """Damage at the end of the particle nearest the box centre."""
-    body = _body(scene)
+    body = _body(traj, scene)
     i = int(np.argmin(((body.x0 - 0.5 * body.box) ** 2).sum(1)))
     return float(traj.fields["damage"][-1][i])
 
@@ -91,7 +98,7 @@ def center_damage(traj, scene) -> float:
 @observable("crack_length", method="peridynamics")
 def crack_length(traj, scene) -> float:
     """Extent along x beyond the notch tip of particles with damage >= 0.4 at the end, m."""
-    body = _body(scene)
+    body = _body(traj, scene)
     notch = scene.geometry["notch"]
     if notch is None:
         raise ValueError(f"{scene.path}: crack_length needs geometry.notch")
@@ -103,7 +110,7 @@ def crack_length(traj, scene) -> float:
 
 def _standing_amplitude(traj, scene):
     """xi(t) = sum_i u_x sin(k x_i) / sum_i sin^2(k x_i) of the initial wave mode, m."""
-    body = _body(scene)
+    body = _body(traj, scene)
     k = 2 * np.pi * scene.initial["mode"] / body.box[0]
     phi = np.sin(k * body.x0[:, 0])
     return _disp(traj, scene, body)[..., 0] @ phi / (phi @ phi), k
@@ -115,7 +122,7 @@ def wave_speed(traj, scene) -> float:
 
     xi(t) = (A/w) sin(w t): w from its zero crossings (linear interpolation), the first at t = 0.
     """
-    if scene.initial["velocity"] != "wave" or not pd.Body(scene).periodic[0]:
+    if scene.initial["velocity"] != "wave" or not _body(traj, scene).periodic[0]:
         raise ValueError(f"{scene.path}: wave_speed needs initial.velocity = 'wave' on a box periodic in x")
     xi, k = _standing_amplitude(traj, scene)
     s = np.flatnonzero(np.sign(xi[1:-1]) * np.sign(xi[2:]) < 0) + 1
@@ -130,10 +137,10 @@ def wave_speed(traj, scene) -> float:
 def wave_field_error(traj, scene) -> float:
     """max_i |u_x - u_classical| / (A/w) at the end: the elastic field against the classical
     standing wave u = (A/w) sin(kx) sin(wt), w = k sqrt(C11/rho), C11 = 9K/5 (nu = 1/4)."""
-    body = _body(scene)
+    body = _body(traj, scene)
     K = scene.effects["bonds"].params["bulk_modulus"]
     k = 2 * np.pi * scene.initial["mode"] / body.box[0]
-    w = k * np.sqrt(1.8 * K / body.rho)
+    w = k * np.sqrt(1.8 * K / body.rho)  # rho from the run (meta)
     amp = scene.initial["amplitude"] / w
     ref = amp * np.sin(k * body.x0[:, 0]) * np.sin(w * traj.t[-1])
     return float(np.abs(_disp(traj, scene, body)[-1, :, 0] - ref).max() / amp)
@@ -145,12 +152,10 @@ def fe_displacement_error(traj, scene) -> float:
     scikit-fem linear elasticity with E = 3K/2, nu = 1/4 (validate.analytic.peridynamics_fe)."""
     from validate.analytic.peridynamics_fe import fe_displacement
 
-    body = _body(scene)
+    body = _body(traj, scene)
     u = _disp(traj, scene, body)[-1]
-    ax = "xyz".index(scene.effects["grips"].params["axis"])
     free = ~body.grip
-    ref = fe_displacement(scene, body.x0[free])
-    del ax
+    ref = fe_displacement(scene, body.x0[free], body)
     return float(np.linalg.norm(u[free] - ref) / np.linalg.norm(ref))
 
 
