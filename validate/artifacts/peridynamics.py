@@ -52,7 +52,7 @@ def write_vtu_series(traj, out: Path, stem: str, x0):
     return pvd
 
 
-def _dispersion_png(scene, traj, path):
+def _dispersion_png(scene, runs, path):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -68,8 +68,10 @@ def _dispersion_png(scene, traj, path):
     ax.plot(k * body.delta, lattice_dispersion(scene, k) / c0, label="linearised PMB lattice (exact)")
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="classical sqrt(C11/rho)")
     ax.axhline(np.sqrt(1.5 / 1.8), color="gray", lw=0.8, ls=":", label="thin bar sqrt(E/rho)")
-    km = 2 * np.pi * scene.initial["mode"] / body.box[0]
-    ax.plot([km * body.delta], [wave_speed(traj, scene) / c0], "o", color="C3", label="measured (reference run)")
+    for i, (s, traj) in enumerate(runs):
+        km = 2 * np.pi * s.initial["mode"] / body.box[0]
+        ax.plot([km * body.delta], [wave_speed(traj, s) / c0], "o", color="C3",
+                label="measured (reference runs)" if i == 0 else None)
     ax.set_xlabel("k delta")
     ax.set_ylabel("phase speed / sqrt(C11/rho)")
     ax.legend(fontsize=8)
@@ -103,9 +105,11 @@ def peridynamics_artifacts(scene, out: Path):
         pvd = write_vtu_series(traj, out / f"{stem}_vtu", stem, x0)
         shown.append(("VTU series for ParaView (.pvd)", pvd))
     elif scene.initial["velocity"] == "wave":
-        traj = ADAPTER.run(scene)
+        n_x = pd.Body(scene).n[0]
+        modes = sorted({int(scene.initial["mode"]), max(1, int(n_x) // 6)})  # long wave and wavelength 6 a
+        runs = [(s, ADAPTER.run(s)) for s in (scene.override({"initial.mode": m}) for m in modes)]
         png = out / f"{stem}_dispersion.png"
-        _dispersion_png(scene, traj, png)
+        _dispersion_png(scene, runs, png)
         shown.append(("dispersion: measured speed and the lattice relation", png))
     return shown
 
