@@ -13,6 +13,8 @@ The generated input is saved under reports/lammps/<case>.in (and .data).
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import time
 from pathlib import Path
@@ -83,7 +85,8 @@ def run(scene) -> Trajectory:
     tm = scene.time
     n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
     chunks = n_steps // tm["sample_every"]
-    stem = scene.id.replace("/", "_") + f"-{os.getpid()}"
+    digest = hashlib.sha1(json.dumps(scene.raw, sort_keys=True, default=str).encode()).hexdigest()[:10]
+    stem = f"{scene.id}-{digest}"  # one input per distinct scene (overrides included)
     setup, data, inp = write_inputs(scene, body, v0, c, s00, alpha, stem)
     notes = [f"LAMMPS input: {inp}"]
     if "contact" not in scene.effects:
