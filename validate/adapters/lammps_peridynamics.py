@@ -23,12 +23,14 @@ import numpy as np
 
 from reference import peridynamics as pd
 from reference.trajectory import Diverged, Trajectory
-from .lammps_core import NAN_GUARD, run_script
+from .lammps_core import NAN_GUARD, ranks, run_script
 
 OUT_DIR = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", Path(__file__).resolve().parents[2] / "reports" / "lammps"))
 
 
 def supports(scene):
+    if ranks() > 1:
+        return "the peri/pmb translator runs the LAMMPS library serially in a child process (no --np)"
     tm = scene.time
     if tm["integrator"] != "velocity_verlet":
         return f"LAMMPS fix nve is velocity Verlet; integrator {tm['integrator']!r} has no LAMMPS counterpart"

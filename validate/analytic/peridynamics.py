@@ -79,3 +79,13 @@ def critical_stretch(scene) -> float:
     """s0 = sqrt(5 G0 / (9 K delta)) of the scene (Ha & Bobaru 2010 form for 3D, REFERENCES.md)."""
     body = pd.Body(scene)
     return pd.critical_stretch(scene.effects["fracture"].params["G0"], _K(scene), body.delta)
+
+
+@VALUES.register("pd_lattice_wave_speed_verlet")
+def lattice_wave_speed_verlet(scene) -> float:
+    """The lattice phase speed as velocity Verlet samples it: w_h = (2/dt) arcsin(w dt / 2)
+    (the exact frequency of eq. 10.19 on a linear mode, Hairer, Lubich & Wanner 2003), m/s."""
+    body = pd.Body(scene)
+    k = 2 * np.pi * scene.initial["mode"] / body.box[0]
+    w, dt = lattice_wave_speed(scene) * k, scene.time["dt"]
+    return float(2.0 / dt * np.arcsin(0.5 * w * dt) / k)
