@@ -14,7 +14,7 @@ def test_damage_picture_and_vtu_series(tmp_path):
     scene = cases.load("peridynamics.fracture_threshold", quick=True).override(
         {"initial.rate": 22883.045030887213})
     items = dict(peridynamics_artifacts(scene, tmp_path))
-    png = items["damage (pyvista, off-screen)"]
+    png = next(path for title, path in items.items() if title.startswith("damage"))
     assert png.exists() and png.stat().st_size > 1000 and png.read_bytes()[:4] == b"\x89PNG"
     pvd = items["VTU series for ParaView (.pvd)"]
     files = [d.get("file") for d in ET.parse(pvd).getroot().iter("DataSet")]

@@ -99,9 +99,11 @@ def peridynamics_artifacts(scene, out: Path):
         title = f"{scene.id}: damage at t = {traj.t[-1] * 1e6:.2f} us (reference)"
         try:
             run_isolated(_damage_png, traj.x[-1], traj.fields["damage"][-1], str(png), title, timeout=300)
+            label = "damage (pyvista, off-screen)"
         except Exception as e:  # no off-screen OpenGL: a matplotlib scatter instead, saying why
             _damage_matplotlib(traj.x[-1], traj.fields["damage"][-1], png, title + f" [pyvista failed: {e}]")
-        shown.append(("damage (pyvista, off-screen)", png))
+            label = f"damage (matplotlib: pyvista off-screen rendering failed: {e})"
+        shown.append((label, png))
         pvd = write_vtu_series(traj, out / f"{stem}_vtu", stem, x0)
         shown.append(("VTU series for ParaView (.pvd)", pvd))
     elif scene.initial["velocity"] == "wave":
