@@ -104,7 +104,11 @@ def test_stability_json(tmp_path):
         assert abs(r["measured"] / r["theory"] - 1) < 0.01
 
 
-def test_bench_runs(tmp_path):
-    rc, rows, _ = cli("bench", "--quick", "--json", store=tmp_path)
-    assert rc == 0
-    assert all(r["status"] == "pass" for r in rows)
+def test_bench_json_and_unknown_name(tmp_path):
+    """The CLI contract of `bench`, on the cheapest benchmark (each method's tests run its own)."""
+    rc, rows, _ = cli("bench", "lattices", "--quick", "--json", store=tmp_path)
+    assert rc == 0 and len(rows) == 1
+    assert {"name", "title", "status", "columns", "rows", "notes"} <= set(rows[0])
+    assert rows[0]["status"] == "pass" and rows[0]["rows"]
+    rc, _, err = cli("bench", "no_such_benchmark", store=tmp_path)
+    assert rc == 2 and "lattices" in err
