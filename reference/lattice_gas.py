@@ -1,0 +1,384 @@
+"""Lattice-gas automata, HPP and FHP (chapter 10.3.1, eqs. 10.20-10.36; 10.3.3).
+
+Each site holds a few bits (reference.lattice_gas_rules): a particle per link. One step is
+collision then transport (eq. 10.20, f_a(X + a, T + 1) = f_a(X, T) after collisions):
+
+  collide   look-up table T[r, s] indexed by the site's bits and a chirality bit r, random
+            (a counter-based hash of seed, step and site) or alternating with (i + j + T) mod 2
+            -- "switching between the two outgoing choices on alternate site updates" (10.3.1);
+  boundary  bounce-back on solid wall rows (no slip); a moving wall adds a drive toward +x
+            with a Bernoulli probability per site;
+  force     momentum injection: a particle on the -x link reversed onto the empty +x link
+            with a small probability (Poiseuille driving);
+  stream    every particle moves one link along c_k; triangular odd rows are offset by 1/2.
+
+Two engines give identical states (asserted): 'lut', the readable numpy look-up-table
+version (the specification), and 'bitsliced', 64 sites per uint64 word in numba
+(reference.lattice_gas_bits; HPP and FHP-I). Mass and momentum are conserved exactly.
+
+Units: lattice units (link length 1, one step = one time unit); rows y_j = j * row_height.
+Sampled fields (E ensembles, S samples): row sums of mass, of integer momenta mx, my
+(p = (mx sx, my sy), lattice_gas_rules) and of the x-momentum the collision phase adds
+(forcing, walls), plus the complex Fourier amplitude of the initial wave.
+"""
+from __future__ import annotations
+
+import time as _time
+
+import numpy as np
+
+from . import effects as fx
+from . import lattice_gas_rules as R
+from .preflight import Limit
+from .schema import Field, SceneError, positive
+from .trajectory import Trajectory
+
+METHOD = fx.method(
+    "lattice_gas", "Lattice gas automata: HPP and FHP", chapter="10.3.1, 10.3.3",
+    stages=("collide", "boundary", "force"),
+    sections={
+        "geometry": {
+            "lattice": Field("str", doc="square (HPP, 4 bits) or triangular (FHP, 6 or 7 bits)",
+                             choices=("square", "triangular")),
+            "rest_particles": Field("bool", False, "a seventh, rest-particle bit (FHP-II)"),
+            "nx": Field("int", doc="sites per row (a multiple of 64)", low=0),
+            "ny": Field("int", doc="rows (even on the triangular lattice)", low=1),
+        },
+        "initial": {
+            "d": Field("float", doc="mean occupation per link d = rho / nbits", low=0.0, high=1.0,
+                       high_inclusive=False),
+            "flow": Field("str", "rest", "initial flow", ("rest", "shear_wave", "sound_wave")),
+            "amplitude": Field("float", 0.0, "shear-wave velocity or relative density amplitude"),
+            "modes": Field("int", 1, "wavelengths across the box", low=0),
+            "direction": Field("str", "y", "wave vector along x, y or the diagonal (square)",
+                               ("x", "y", "diagonal")),
+            "seed": Field("int", 0, "random seed (initial state and dynamics)", low=0,
+                          low_inclusive=True),
+        },
+        "time": {
+            "steps": Field("int", doc="time steps", low=0),
+            "sample_every": Field("int", 10, "steps between samples", low=0),
+            "warmup": Field("int", 0, "steps before steady-state averaging starts", low=0,
+                            low_inclusive=True),
+            "ensemble": Field("int", 1, "independent realisations (seeds)", low=0),
+            "implementation": Field("str", "lut", "engine", ("lut", "bitsliced")),
+            "threads": Field("int", 1, "numba threads for 'bitsliced'", low=0),
+        },
+    },
+)
+
+
+# --- effects -----------------------------------------------------------------------------------
+
+@fx.term("lattice_gas", "collision", "hpp", stage="collide",
+         params={"chirality": Field("str", "random", "unused (HPP is deterministic)",
+                                    ("random", "alternating"))})
+def hpp(p, system):
+    """HPP head-on collision {0, 2} <-> {1, 3} (Hardy, de Pazzis & Pomeau 1976)."""
+    return dict(table=R.hpp_table(), code=1, chirality=p["chirality"])
+
+
+@fx.term("lattice_gas", "collision", "fhp1", stage="collide",
+         params={"chirality": Field("str", "random", "choice between the two head-on outcomes",
+                                    ("random", "alternating"))})
+def fhp1(p, system):
+    """FHP-I: head-on pairs rotate by +-60 degrees, symmetric triples by 60 (Fig. 10.4)."""
+    return dict(table=R.fhp_table("fhp1"), code=2, chirality=p["chirality"])
+
+
+@fx.term("lattice_gas", "collision", "fhp2", stage="collide",
+         params={"chirality": Field("str", "random", "choice between the two head-on outcomes",
+                                    ("random", "alternating"))})
+def fhp2(p, system):
+    """FHP-II: FHP-I with spectator rest particles plus rest + moving <-> two moving."""
+    return dict(table=R.fhp_table("fhp2"), code=3, chirality=p["chirality"])
+
+
+@fx.term("lattice_gas", "walls", "channel", stage="boundary",
+         params={"moving_probability": Field("float", 0.0, "top wall drive: probability per "
+                                             "wall site and step of the +x move", low=0.0, high=1.0,
+                                             low_inclusive=True)})
+def channel(p, system):
+    """Solid rows 0 and ny-1 with bounce-back (no slip); the top wall moves toward +x when
+    moving_probability > 0 (reflected particles turned downstream: 2 -> 1, 4 -> 5)."""
+    ny, nx = system["shape"]
+    solid = np.zeros((ny, nx), bool)
+    solid[[0, ny - 1]] = True
+    moving = np.zeros((ny, nx), bool)
+    digits = ()
+    if p["moving_probability"] > 0:
+        moving[ny - 1] = True
+        digits = R.probability_digits(p["moving_probability"])
+    return dict(solid=solid, moving=moving, wall_digits=digits)
+
+
+@fx.term("lattice_gas", "forcing", "momentum_injection", stage="force",
+         params={"probability": Field("float", doc="probability per fluid site and step of the "
+                                      "reversal -x -> +x (x-momentum +2)", low=0.0, high=1.0)})
+def momentum_injection(p, system):
+    """Body force by momentum injection (Frisch et al. 1987 Sec. 8; d'Humieres & Lallemand
+    1987): mean force per site 2 p P(n_-x = 1, n_+x = 0)."""
+    return dict(force_digits=R.probability_digits(p["probability"]))
+
+
+# --- the system ---------------------------------------------------------------------------------
+
+class System:
+    """Lattice, shape, the built terms and their tables; `rules` for both engines."""
+
+    def __init__(self, scene):
+        g, path = scene.geometry, scene.path
+        if g["nx"] % 64:
+            raise SceneError(path, "geometry.nx", f"must be a multiple of 64 (bit-sliced words), got {g['nx']}")
+        if g["lattice"] == "triangular" and g["ny"] % 2:
+            raise SceneError(path, "geometry.ny", "must be even on the triangular lattice (periodic rows)")
+        if g["lattice"] == "square" and g["rest_particles"]:
+            raise SceneError(path, "geometry.rest_particles", "HPP has no rest particle")
+        self.lat = R.square() if g["lattice"] == "square" else R.triangular(g["rest_particles"])
+        self.shape = (g["ny"], g["nx"])
+        self.terms = fx.build_terms(scene, {"shape": self.shape, "lattice": self.lat})
+        by = {t.spec.effect: t for t in self.terms}
+        coll = by.get("collision")
+        if coll is not None:
+            need = {"hpp": ("square", 4), "fhp1": ("triangular", 6), "fhp2": ("triangular", 7)}[coll.spec.model]
+            if (self.lat.name, self.lat.nbits) != need:
+                raise SceneError(path, "effects.collision.model",
+                                 f"{coll.spec.model!r} needs the {need[0]} lattice with {need[1]} bits, "
+                                 f"the scene has {self.lat.name} with {self.lat.nbits}")
+        n = 2 ** self.lat.nbits
+        self.table = coll.table if coll else np.tile(np.arange(n, dtype=np.uint8), (2, 1))
+        self.code = coll.code if coll else 0
+        self.chirality = coll.chirality if coll else "random"
+        walls = by.get("walls")
+        self.solid = walls.solid if walls else np.zeros(self.shape, bool)
+        self.moving = walls.moving if walls else np.zeros(self.shape, bool)
+        self.wall_digits = walls.wall_digits if walls else ()
+        self.force_digits = by["forcing"].force_digits if "forcing" in by else ()
+        self.bounce = R.bounce_back_table(self.lat)
+        self.drive = R.drive_table(self.lat)
+        self.force = R.force_table(self.lat)
+        self.mass = R.mass_table(self.lat)
+        self.mx, self.my = R.momentum_tables(self.lat)
+        if scene.time["implementation"] == "bitsliced" and self.code == 3:
+            raise SceneError(path, "time.implementation", "the bit-sliced engine implements HPP "
+                             "and FHP-I; FHP-II runs in 'lut'", ("lut",))
+
+    def positions(self):
+        """Site positions x, y (ny, nx), lattice units."""
+        ny, nx = self.shape
+        j, i = np.mgrid[0:ny, 0:nx].astype(float)
+        if self.lat.name == "triangular":
+            return i + 0.5 * (j % 2), j * self.lat.row_height
+        return i, j
+
+
+# --- the look-up-table engine (the specification) ---------------------------------------------
+
+def chirality_bits(system, seed, t):
+    """(ny, nx) uint8 chirality r of step t."""
+    ny, nx = system.shape
+    if system.chirality == "alternating":
+        j, i = np.mgrid[0:ny, 0:nx]
+        return ((i + j + t) % 2).astype(np.uint8)
+    return R.unpack_bits(R.random_words(seed, t, 0, ny, nx // 64), nx)
+
+
+def collide(system, cells, seed, t):
+    """The collision phase of step t on pre-collision states cells (ny, nx) uint8."""
+    ny, nx = system.shape
+    nw = nx // 64
+    out = system.table[chirality_bits(system, seed, t), cells]
+    out = np.where(system.solid, system.bounce[cells], out)
+    if system.force_digits:
+        b = R.unpack_bits(R.bernoulli_words(seed, t, 1, ny, nw, system.force_digits), nx).astype(bool)
+        out = np.where(b & ~system.solid, system.force[out], out)
+    if system.wall_digits:
+        b = R.unpack_bits(R.bernoulli_words(seed, t, 17, ny, nw, system.wall_digits), nx).astype(bool)
+        out = np.where(b & system.moving, system.drive[out], out)
+    return out
+
+
+def stream(system, cells):
+    """Transport (eq. 10.20): link k of every site moves to the neighbour along c_k."""
+    lat, out = system.lat, np.zeros_like(cells)
+    for k in range(lat.nbits):
+        plane = (cells >> k) & 1
+        moved = np.empty_like(plane)
+        moved[0::2] = np.roll(plane[0::2], lat.dx[0, k], axis=1)
+        moved[1::2] = np.roll(plane[1::2], lat.dx[1, k], axis=1)
+        out |= np.roll(moved, lat.dy[k], axis=0) << k
+    return out
+
+
+class LutEngine:
+    def __init__(self, system, cells, seed):
+        self.s, self.cells, self.seed = system, cells, seed
+
+    def advance(self, t0, n):
+        for t in range(t0, t0 + n):
+            self.cells = stream(self.s, collide(self.s, self.cells, self.seed, t))
+
+    def state(self):
+        return self.cells
+
+
+class BitEngine:
+    """Bit-sliced engine: keeps post-collision planes internally; state() is pre-collision."""
+
+    def __init__(self, system, cells, seed, threads=1):
+        from . import lattice_gas_bits as B
+
+        self.B, self.s, self.seed = B, system, seed
+        self.K = B.kernels()
+        self.K["nb"].set_num_threads(min(threads, self.K["nb"].config.NUMBA_NUM_THREADS))
+        self.sweep = self.K["tri"] if system.lat.name == "triangular" else self.K["sq"]
+        self.a = B.pack(cells, system.lat.nbits)
+        self.b = np.empty_like(self.a)
+        self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
+        self.fd = np.array(system.force_digits or (0,), np.int64)
+        self.wd = np.array(system.wall_digits or (0,), np.int64)
+        self.dx, self.dy = system.lat.dx[:, :system.lat.moving].copy(), system.lat.dy[:system.lat.moving].copy()
+        self.chir = 0 if system.chirality == "random" else 1
+
+    def _sweep(self, t, do_stream, do_collide):
+        self.sweep(self.a, self.b, t, do_stream, do_collide, self.s.code, self.chir, _keys(self.seed, t),
+                   self.solid, self.moving, self.fd, len(self.s.force_digits), self.wd,
+                   len(self.s.wall_digits), self.dx, self.dy)
+        self.a, self.b = self.b, self.a
+
+    def advance(self, t0, n):
+        if n <= 0:
+            return
+        self._sweep(t0, False, True)
+        for t in range(t0 + 1, t0 + n):
+            self._sweep(t, True, True)
+        self._sweep(0, True, False)
+
+    def state(self):
+        return self.B.unpack(self.a)
+
+
+def _keys(seed, t) -> np.ndarray:
+    """Per-stream hash keys of step t, as in lattice_gas_rules.random_words (33 streams)."""
+    return np.array([(((seed * 1_000_003 + t) * 64 + k) * 0x10001) % 2 ** 64 for k in range(33)],
+                    dtype=np.uint64)
+
+
+# --- initial state -------------------------------------------------------------------------------
+
+def wavevector(scene, system):
+    """(kx, ky) of the initial wave, 1/lattice unit, and the unit vector of the shear velocity."""
+    ini, g, lat = scene.initial, scene.geometry, system.lat
+    ly = g["ny"] * lat.row_height
+    m = 2 * np.pi * ini["modes"]
+    if ini["direction"] == "x":
+        return np.array([m / g["nx"], 0.0]), np.array([0.0, 1.0])
+    if ini["direction"] == "y":
+        return np.array([0.0, m / ly]), np.array([1.0, 0.0])
+    if lat.name != "square" or g["nx"] != g["ny"]:
+        raise SceneError(scene.path, "initial.direction", "'diagonal' needs the square lattice with nx = ny")
+    return np.array([m / g["nx"], m / g["ny"]]), np.array([1.0, -1.0]) / np.sqrt(2)
+
+
+def initial_cells(scene, system, rng):
+    """Each link occupied with probability f_k = d (1 + alpha c_k.u) (shear wave, u = A sin(k.x)
+    e_u) or d (1 + A cos(k.x)) (sound wave); alpha = nbits / sum c_kx^2 gives rho u exactly."""
+    ini, lat = scene.initial, system.lat
+    x, y = system.positions()
+    kv, eu = wavevector(scene, system)
+    phase = kv[0] * x + kv[1] * y
+    f = np.full(system.shape + (lat.nbits,), ini["d"])
+    if ini["flow"] == "shear_wave":
+        cu = (lat.c @ eu)[None, None, :] * (ini["amplitude"] * np.sin(phase))[..., None]
+        f = f * (1 + lat.alpha() * cu)
+    elif ini["flow"] == "sound_wave":
+        f = f * (1 + ini["amplitude"] * np.cos(phase))[..., None]
+    occ = rng.random(f.shape) < f
+    cells = (occ * (1 << np.arange(lat.nbits))).sum(-1).astype(np.uint8)
+    return np.where(system.solid, 0, cells).astype(np.uint8)
+
+
+# --- sampling ------------------------------------------------------------------------------------
+
+def sample(system, cells, seed, t, phase_exp, eu):
+    """Row sums (ny,) of mass, mx, my and of the collision phase's added mx; wave amplitudes."""
+    mass, mx, my = system.mass[cells], system.mx[cells], system.my[cells]
+    fx_ = system.mx[collide(system, cells, seed, t)] - mx
+    sx, sy = system.lat.scale
+    ju = (mx * sx) * eu[0] + (my * sy) * eu[1]
+    return (mass.sum(1), mx.sum(1), my.sum(1), fx_.sum(1),
+            (ju * phase_exp).sum(), (mass * phase_exp).sum())
+
+
+def simulate(scene) -> Trajectory:
+    t0 = _time.perf_counter()
+    system = System(scene)
+    tm, ini = scene.time, scene.initial
+    x, y = system.positions()
+    kv, eu = wavevector(scene, system)
+    phase_exp = np.exp(-1j * (kv[0] * x + kv[1] * y))
+    every = tm["sample_every"]
+    times = list(range(0, tm["steps"] + 1, every))
+    if times[-1] != tm["steps"]:
+        times.append(tm["steps"])
+    keys = ("row_mass", "row_mx", "row_my", "row_fx", "mode_j", "mode_rho")
+    out = {k: [] for k in keys}
+    finals, run_s, setup_s = [], 0.0, _time.perf_counter() - t0
+    for e in range(tm["ensemble"]):
+        seed = ini["seed"] * 4099 + e
+        cells = initial_cells(scene, system, np.random.default_rng([ini["seed"], e]))
+        t1 = _time.perf_counter()
+        eng = (BitEngine(system, cells, seed, tm["threads"]) if tm["implementation"] == "bitsliced"
+               else LutEngine(system, cells, seed))
+        setup_s += _time.perf_counter() - t1
+        rows = {k: [] for k in keys}
+        last = 0
+        for t in times:
+            t1 = _time.perf_counter()
+            eng.advance(last, t - last)
+            run_s += _time.perf_counter() - t1
+            last = t
+            for k, v in zip(keys, sample(system, eng.state(), seed, t, phase_exp, eu)):
+                rows[k].append(v)
+        finals.append(eng.state())
+        for k in keys:
+            out[k].append(np.array(rows[k]))
+    fields = {k: np.array(v) for k, v in out.items()}
+    fields["cells"] = np.array(finals)
+    fields["solid"] = system.solid
+    return Trajectory(np.array(times, float), fields=fields, meta=dict(
+        steps=tm["steps"], dt=1.0, setup_s=setup_s, run_s=run_s, engine_impl=tm["implementation"],
+        site_updates=tm["steps"] * tm["ensemble"] * system.shape[0] * system.shape[1],
+        force_probability=R.used_probability(system.force_digits) if system.force_digits else 0.0,
+        wall_probability=R.used_probability(system.wall_digits) if system.wall_digits else 0.0,
+        terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in system.terms]))
+
+
+# --- pre-flight ------------------------------------------------------------------------------------
+
+def preflight(scene) -> list[Limit]:
+    """Occupations must stay in [0, 1]; low Mach number (u <~ 0.3 c, Frisch et al. 1987 Sec. 6)
+    for the initial wave and for the predicted Poiseuille centre-line velocity."""
+    system = System(scene)
+    lat, ini, limits = system.lat, scene.initial, []
+    a = abs(ini["amplitude"])
+    if ini["flow"] == "shear_wave":
+        cmax = float(np.abs(lat.c @ wavevector(scene, system)[1]).max())
+        limits.append(Limit("initial.amplitude", a, (1 / ini["d"] - 1) / (lat.alpha() * cmax),
+                            "occupation d (1 + alpha c.u) must stay <= 1"))
+        limits.append(Limit("initial.amplitude", a, 0.3, "low-Mach hydrodynamics: |u| <= 0.3",
+                            refuse=False))
+    if ini["flow"] == "sound_wave":
+        limits.append(Limit("initial.amplitude", a, min(1 / ini["d"] - 1, 1.0),
+                            "occupation d (1 + A cos) must stay in [0, 1]"))
+    if system.force_digits and system.code in (2, 3):
+        p, d = R.used_probability(system.force_digits), ini["d"]
+        nu = R.boltzmann_viscosity(system.table, lat, d)
+        h = (scene.geometry["ny"] - 2) * lat.row_height
+        accel = 2 * p * (1 - d) / lat.nbits  # 2 p d (1 - d) per site over rho = nbits d
+        u_c = accel * h * h / (8 * nu)
+        bound = 0.3 * 8 * nu / (accel / p * h * h)
+        limits.append(Limit("effects.forcing.probability", p, bound,
+                            f"predicted centre-line velocity {u_c:.3g} (F H^2 / (8 nu), Boltzmann nu "
+                            f"= {nu:.4g}) should stay <= 0.3 (low Mach)", refuse=False))
+    return limits

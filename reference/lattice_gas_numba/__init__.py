@@ -1,0 +1,1 @@
+"""numba kernels of the lattice gas; import .kernels explicitly (it imports numba)."""

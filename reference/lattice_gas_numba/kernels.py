@@ -1,0 +1,139 @@
+"""numba kernels of the bit-sliced lattice gas (see reference.lattice_gas_bits for the
+algebra). Module-level so that numba caches the compiled code on disk (cache=True); this
+package's __init__ does not import it, so only a bit-sliced run pays for numba.
+"""
+import numpy as np
+import numba as nb
+
+C1, C2, C3 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB), np.uint64(0x9E3779B97F4A7C15)
+CI = np.uint64(0xD1B54A32D192ED03)
+ONE, Z = np.uint64(1), np.uint64(0)
+S63, S30, S27, S31 = np.uint64(63), np.uint64(30), np.uint64(27), np.uint64(31)
+ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+ODD = np.uint64(0xAAAAAAAAAAAAAAAA)
+
+@nb.njit(inline="always", cache=True)
+def mix(z):
+    z = z + C3
+    z = (z ^ (z >> S30)) * C1
+    z = (z ^ (z >> S27)) * C2
+    return z ^ (z >> S31)
+
+@nb.njit(inline="always", cache=True)
+def bern(idx, keys, s0, digits, ndig):
+    if ndig == 0:
+        return Z
+    if digits[0] == 2:
+        return ALL
+    x = Z
+    for k in range(ndig - 1, -1, -1):
+        r = mix(idx * CI + keys[s0 + k])
+        if digits[k] == 1:
+            x = r | x
+        else:
+            x = r & x
+    return x
+
+@nb.njit(inline="always", cache=True)
+def pull(src, k, js, w, s, nw):
+    v = src[k, js, w]
+    if s == 1:
+        return (v << ONE) | (src[k, js, (w - 1) % nw] >> S63)
+    if s == -1:
+        return (v >> ONE) | (src[k, js, (w + 1) % nw] << S63)
+    return v
+
+@nb.njit(inline="always", cache=True)
+def get(src, k, j, w, ny, nw, dx, dy, stream):
+    if stream:
+        js = (j - dy[k]) % ny
+        return pull(src, k, js, w, dx[js & 1, k], nw)
+    return src[k, j, w]
+
+@nb.njit(parallel=True, cache=True)
+def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
+              fdig, nf, wdig, nwd, dx, dy):
+    ny, nw = src.shape[1], src.shape[2]
+    for j in nb.prange(ny):
+        for w in range(nw):
+            n0 = get(src, 0, j, w, ny, nw, dx, dy, stream)
+            n1 = get(src, 1, j, w, ny, nw, dx, dy, stream)
+            n2 = get(src, 2, j, w, ny, nw, dx, dy, stream)
+            n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
+            n4 = get(src, 4, j, w, ny, nw, dx, dy, stream)
+            n5 = get(src, 5, j, w, ny, nw, dx, dy, stream)
+            if collide:
+                idx = np.uint64(j * nw + w)
+                if model == 2:
+                    if chir == 0:
+                        r = mix(idx * CI + keys[0])
+                    elif (j + t) % 2 == 0:
+                        r = ODD
+                    else:
+                        r = ~ODD
+                    e0, e1, e2, e3, e4, e5 = ~n0, ~n1, ~n2, ~n3, ~n4, ~n5
+                    d0 = n0 & n3 & e1 & e2 & e4 & e5
+                    d1 = n1 & n4 & e0 & e2 & e3 & e5
+                    d2 = n2 & n5 & e0 & e1 & e3 & e4
+                    tr = (n0 & n2 & n4 & e1 & e3 & e5) | (n1 & n3 & n5 & e0 & e2 & e4)
+                    nr = ~r
+                    f0 = tr | d0 | (r & d2) | (nr & d1)
+                    f1 = tr | d1 | (r & d0) | (nr & d2)
+                    f2 = tr | d2 | (r & d1) | (nr & d0)
+                    c0, c1, c2, c3, c4, c5 = n0 ^ f0, n1 ^ f1, n2 ^ f2, n3 ^ f0, n4 ^ f1, n5 ^ f2
+                else:
+                    c0, c1, c2, c3, c4, c5 = n0, n1, n2, n3, n4, n5
+                sw = solid[j, w]
+                fl = ~sw
+                c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
+                c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
+                c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
+                if nf > 0:
+                    m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    c3, c0 = c3 ^ m, c0 ^ m
+                if nwd > 0:
+                    mv = moving[j, w] & bern(idx, keys, 17, wdig, nwd)
+                    m = c2 & ~c1 & mv
+                    c2, c1 = c2 ^ m, c1 ^ m
+                    m = c4 & ~c5 & mv
+                    c4, c5 = c4 ^ m, c5 ^ m
+                n0, n1, n2, n3, n4, n5 = c0, c1, c2, c3, c4, c5
+            dst[0, j, w], dst[1, j, w], dst[2, j, w] = n0, n1, n2
+            dst[3, j, w], dst[4, j, w], dst[5, j, w] = n3, n4, n5
+
+@nb.njit(parallel=True, cache=True)
+def sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
+             fdig, nf, wdig, nwd, dx, dy):
+    ny, nw = src.shape[1], src.shape[2]
+    for j in nb.prange(ny):
+        for w in range(nw):
+            n0 = get(src, 0, j, w, ny, nw, dx, dy, stream)
+            n1 = get(src, 1, j, w, ny, nw, dx, dy, stream)
+            n2 = get(src, 2, j, w, ny, nw, dx, dy, stream)
+            n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
+            if collide:
+                idx = np.uint64(j * nw + w)
+                if model == 1:
+                    p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
+                    c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
+                else:
+                    c0, c1, c2, c3 = n0, n1, n2, n3
+                sw = solid[j, w]
+                fl = ~sw
+                c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
+                c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
+                if nf > 0:
+                    m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    c2, c0 = c2 ^ m, c0 ^ m
+                if nwd > 0:
+                    m = c2 & ~c0 & moving[j, w] & bern(idx, keys, 17, wdig, nwd)
+                    c2, c0 = c2 ^ m, c0 ^ m
+                n0, n1, n2, n3 = c0, c1, c2, c3
+            dst[0, j, w], dst[1, j, w], dst[2, j, w], dst[3, j, w] = n0, n1, n2, n3
+
+@nb.njit(parallel=True, cache=True)
+def copy_kernel(a, b):
+    """STREAM copy b[:] = a[:]: reads and writes 8 bytes per element."""
+    for i in nb.prange(a.shape[0]):
+        b[i] = a[i]
+
