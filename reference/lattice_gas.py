@@ -159,9 +159,6 @@ class System:
         self.force = R.force_table(self.lat)
         self.mass = R.mass_table(self.lat)
         self.mx, self.my = R.momentum_tables(self.lat)
-        if scene.time["implementation"] == "bitsliced" and self.code == 3:
-            raise SceneError(path, "time.implementation", "the bit-sliced engine implements HPP "
-                             "and FHP-I; FHP-II runs in 'lut'", ("lut",))
 
     def positions(self):
         """Site positions x, y (ny, nx), lattice units."""
@@ -243,7 +240,7 @@ class BitEngine:
     def _sweep(self, t, do_stream, do_collide):
         self.sweep(self.a, self.b, t, do_stream, do_collide, self.s.code, self.chir, _keys(self.seed, t),
                    self.solid, self.moving, self.fd, len(self.s.force_digits), self.wd,
-                   len(self.s.wall_digits), self.dx, self.dy)
+                   len(self.s.wall_digits), self.dx, self.dy, self.s.lat.rest)
         self.a, self.b = self.b, self.a
 
     def advance(self, t0, n):

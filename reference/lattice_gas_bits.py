@@ -12,8 +12,9 @@ and applies the collision of reference.lattice_gas_rules written as boolean alge
          n_k ^= T | D_a | r D_a-1 | ~r D_a+1   (a = k mod 3; r: chirality bit).
 Then bounce-back on solid sites, bulk forcing (3 -> 0) and the moving-wall drive (2 -> 1,
 4 -> 5) with Bernoulli bits from the same counter-based hash as the look-up-table engine, so
-the two give identical states (asserted in tests/test_lattice_gas_fast.py). Models beyond
-FHP-I (FHP-II's rest particle) run only in the look-up-table engine.
+the two give identical states (asserted in tests/test_lattice_gas_fast.py).
+FHP-II adds the rest plane n6: X_i = n6 [moving = {i}] | ~n6 [moving = {i-1, i+1}] flips links
+i-1, i, i+1 and the rest bit (rest + single <-> pair at +-60 degrees).
 
 Memory traffic per site update: nbits bits read + nbits written (FHP-I 1.5 bytes, HPP 1 byte).
 numba is imported on first use only.

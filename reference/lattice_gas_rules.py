@@ -259,10 +259,11 @@ def shear_eigenvalue(table, lat, d, frame="axis") -> tuple[float, float]:
 def boltzmann_viscosity(table, lat, d, frame="axis") -> float:
     """Kinematic shear viscosity in the Boltzmann approximation, lattice units:
     nu = K (1/lambda - 1/2), K = sum_k q_k^2 / sum_k c_kx^2 (the -1/2 is the propagation
-    part; FHP: K = 1/4, HPP diagonal: K = 1/2). Infinite when the mode never relaxes
-    (HPP along an axis: q = c_x c_y = 0 on every link, no momentum is transported)."""
-    lam, _ = shear_eigenvalue(table, lat, d, frame)
-    if lam <= 0:
-        return float("inf")
+    part; FHP: K = 1/4, HPP diagonal: K = 1/2). Zero when no link carries the shear stress
+    (HPP along an axis: q = c_x c_y = 0 on every link, so momentum never crosses a row and
+    the shear wave does not decay)."""
     q = shear_mode(lat, frame)
+    if not np.any(np.abs(q) > 1e-12):
+        return 0.0
+    lam, _ = shear_eigenvalue(table, lat, d, frame)
     return float((q @ q) / (lat.c[:, 0] ** 2).sum() * (1.0 / lam - 0.5))

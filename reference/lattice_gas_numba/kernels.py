@@ -52,7 +52,7 @@ def get(src, k, j, w, ny, nw, dx, dy, stream):
 
 @nb.njit(parallel=True, cache=True)
 def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-              fdig, nf, wdig, nwd, dx, dy):
+              fdig, nf, wdig, nwd, dx, dy, rest):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
         for w in range(nw):
@@ -62,9 +62,10 @@ def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
             n4 = get(src, 4, j, w, ny, nw, dx, dy, stream)
             n5 = get(src, 5, j, w, ny, nw, dx, dy, stream)
+            n6 = src[6, j, w] if rest else Z
             if collide:
                 idx = np.uint64(j * nw + w)
-                if model == 2:
+                if model >= 2:
                     if chir == 0:
                         r = mix(idx * CI + keys[0])
                     elif (j + t) % 2 == 0:
@@ -81,13 +82,30 @@ def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     f1 = tr | d1 | (r & d0) | (nr & d2)
                     f2 = tr | d2 | (r & d1) | (nr & d0)
                     c0, c1, c2, c3, c4, c5 = n0 ^ f0, n1 ^ f1, n2 ^ f2, n3 ^ f0, n4 ^ f1, n5 ^ f2
+                    c6 = n6
+                    if model == 3:  # FHP-II: rest + single i <-> pair {i-1, i+1}
+                        nr6 = ~n6
+                        x0 = (n6 & n0 & e1 & e2 & e3 & e4 & e5) | (nr6 & n5 & n1 & e0 & e2 & e3 & e4)
+                        x1 = (n6 & n1 & e0 & e2 & e3 & e4 & e5) | (nr6 & n0 & n2 & e1 & e3 & e4 & e5)
+                        x2 = (n6 & n2 & e0 & e1 & e3 & e4 & e5) | (nr6 & n1 & n3 & e0 & e2 & e4 & e5)
+                        x3 = (n6 & n3 & e0 & e1 & e2 & e4 & e5) | (nr6 & n2 & n4 & e0 & e1 & e3 & e5)
+                        x4 = (n6 & n4 & e0 & e1 & e2 & e3 & e5) | (nr6 & n3 & n5 & e0 & e1 & e2 & e4)
+                        x5 = (n6 & n5 & e0 & e1 & e2 & e3 & e4) | (nr6 & n4 & n0 & e1 & e2 & e3 & e5)
+                        c0 ^= x0 | x1 | x5
+                        c1 ^= x1 | x2 | x0
+                        c2 ^= x2 | x3 | x1
+                        c3 ^= x3 | x4 | x2
+                        c4 ^= x4 | x5 | x3
+                        c5 ^= x5 | x0 | x4
+                        c6 = n6 ^ (x0 | x1 | x2 | x3 | x4 | x5)
                 else:
-                    c0, c1, c2, c3, c4, c5 = n0, n1, n2, n3, n4, n5
+                    c0, c1, c2, c3, c4, c5, c6 = n0, n1, n2, n3, n4, n5, n6
                 sw = solid[j, w]
                 fl = ~sw
                 c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
                 c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
                 c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
+                c6 = (c6 & fl) | (n6 & sw)
                 if nf > 0:
                     m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
                     c3, c0 = c3 ^ m, c0 ^ m
@@ -97,13 +115,15 @@ def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     c2, c1 = c2 ^ m, c1 ^ m
                     m = c4 & ~c5 & mv
                     c4, c5 = c4 ^ m, c5 ^ m
-                n0, n1, n2, n3, n4, n5 = c0, c1, c2, c3, c4, c5
+                n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
             dst[0, j, w], dst[1, j, w], dst[2, j, w] = n0, n1, n2
             dst[3, j, w], dst[4, j, w], dst[5, j, w] = n3, n4, n5
+            if rest:
+                dst[6, j, w] = n6
 
 @nb.njit(parallel=True, cache=True)
 def sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-             fdig, nf, wdig, nwd, dx, dy):
+             fdig, nf, wdig, nwd, dx, dy, rest):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
         for w in range(nw):

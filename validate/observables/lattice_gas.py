@@ -1,0 +1,278 @@
+"""Observables of the lattice gas (reference.lattice_gas): coarse-grained fields and fits.
+
+Coarse-graining: row sums over x (a row is one y; the channel flows are uniform in x), time
+averages over the samples after `time.warmup`, and ensembles over seeds (`time.ensemble`).
+Statistical errors are batch errors: the estimate repeated on B independent batches (each
+ensemble member split into `BLOCKS` time blocks for steady flows; one member per batch for
+decays), error = std / sqrt(B). `*_error` observables return that error relative to the value.
+Exact observables (mass, momentum, row momentum drifts) are integers: bitwise conservation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from reference import lattice_gas as lg
+from . import observable
+
+BLOCKS = 4
+
+
+def _system(scene):
+    return lg.System(scene)
+
+
+# --- exact tier -----------------------------------------------------------------------------------
+
+@observable("mass_drift", method="lattice_gas")
+def mass_drift(traj, scene) -> float:
+    """max over samples and members of |N(t) - N(0)| (particles): 0 exactly."""
+    m = traj.fields["row_mass"].sum(-1)
+    return float(np.abs(m - m[:, :1]).max())
+
+
+@observable("momentum_drift", method="lattice_gas")
+def momentum_drift(traj, scene) -> float:
+    """max |Mx(t) - Mx(0)| + |My(t) - My(0)| in integer momentum units: 0 exactly without
+    forcing or walls."""
+    mx, my = traj.fields["row_mx"].sum(-1), traj.fields["row_my"].sum(-1)
+    return float((np.abs(mx - mx[:, :1]) + np.abs(my - my[:, :1])).max())
+
+
+@observable("row_momentum_drift", method="lattice_gas")
+def row_momentum_drift(traj, scene) -> float:
+    """max over rows, samples, members of |row x-momentum(t) - (0)|: 0 exactly for HPP."""
+    r = traj.fields["row_mx"]
+    return float(np.abs(r - r[:, :1]).max())
+
+
+# --- decays of an initial wave ------------------------------------------------------------------
+
+def _projection(traj, key="mode_j"):
+    """(E, S) real amplitude: the complex mode projected on its ensemble-mean initial phase."""
+    m = traj.fields[key]
+    ph = m[:, 0].mean()
+    return (m * np.conj(ph)).real / abs(ph)
+
+
+@observable("shear_amplitude_ratio", method="lattice_gas")
+def shear_amplitude_ratio(traj, scene) -> float:
+    """Ensemble-mean shear-wave amplitude at the end over that at t = 0."""
+    a = _projection(traj).mean(0)
+    return float(a[-1] / a[0])
+
+
+def _decay_rates(traj, scene):
+    """Per member: gamma from a least-squares fit of log a(t) on the samples t >= warmup with
+    a_mean(t) >= e^-1.5 a_mean(0) (signal well above the thermal noise)."""
+    a = _projection(traj)
+    mean = a.mean(0)
+    use = (traj.t >= scene.time["warmup"]) & (mean >= np.exp(-1.5) * mean[0])
+    if use.sum() < 3:
+        raise ValueError(f"{scene.path}: fewer than 3 samples in the decay fit; sample more often")
+    t = traj.t[use]
+    pooled = -np.polyfit(t, np.log(mean[use]), 1)[0]
+    per = []
+    for row in a[:, use]:
+        ok = row > 0
+        per.append(-np.polyfit(t[ok], np.log(row[ok]), 1)[0])
+    return pooled, np.array(per)
+
+
+def _k2(scene):
+    kv, _ = lg.wavevector(scene, _system(scene))
+    return float(kv @ kv)
+
+
+@observable("shear_viscosity", method="lattice_gas")
+def shear_viscosity(traj, scene) -> float:
+    """nu = gamma / k^2 from the exponential decay of the shear-wave amplitude, lattice units
+    (linearised Navier-Stokes, eq. 10.36: d u / dt = nu laplacian u)."""
+    return float(_decay_rates(traj, scene)[0] / _k2(scene))
+
+
+@observable("shear_viscosity_error", method="lattice_gas")
+def shear_viscosity_error(traj, scene) -> float:
+    """Relative statistical error of shear_viscosity: std of the members' fits / sqrt(E)."""
+    pooled, per = _decay_rates(traj, scene)
+    return float(per.std(ddof=1) / np.sqrt(len(per)) / pooled)
+
+
+def _sound(traj, scene):
+    from scipy.optimize import curve_fit
+
+    a = _projection(traj, "mode_rho")
+    t = traj.t
+    k = np.sqrt(_k2(scene))
+
+    def model(t, a0, g, w, ph):
+        return a0 * np.exp(-g * t) * np.cos(w * t + ph)
+
+    def fit(y):
+        p, _ = curve_fit(model, t, y, p0=(y[0], 1e-3, k / np.sqrt(2), 0.0), maxfev=20000)
+        return np.sqrt(p[2] ** 2 + p[1] ** 2) / k
+
+    return fit(a.mean(0)), np.array([fit(y) for y in a])
+
+
+@observable("sound_speed", method="lattice_gas")
+def sound_speed(traj, scene) -> float:
+    """c_s = sqrt(w^2 + gamma^2) / k from a damped-cosine fit of the density mode a(t) =
+    a0 exp(-gamma t) cos(w t + phi) (the root of s^2 + 2 gamma s + c^2 k^2 = 0)."""
+    return float(_sound(traj, scene)[0])
+
+
+@observable("sound_speed_error", method="lattice_gas")
+def sound_speed_error(traj, scene) -> float:
+    pooled, per = _sound(traj, scene)
+    return float(per.std(ddof=1) / np.sqrt(len(per)) / pooled)
+
+
+# --- steady channel flows ------------------------------------------------------------------------
+
+def _batches(traj, scene):
+    """Steady samples split into batches: list of (E, S) index sets -> averaged row fields."""
+    steady = np.flatnonzero(traj.t >= scene.time["warmup"])
+    if len(steady) < BLOCKS:
+        raise ValueError(f"{scene.path}: fewer than {BLOCKS} samples after time.warmup")
+    blocks = np.array_split(steady, BLOCKS)
+    return [(e, b) for e in range(traj.fields["row_mass"].shape[0]) for b in blocks]
+
+
+def profile(traj, scene, batch=None):
+    """Coarse-grained channel fields on the fluid rows: y (R,), rho per site, u_x, and the
+    collision-phase x-force per site a = F / rho (R,), plus the top wall's x-momentum input per
+    step and unit length; averaged over `batch` = (member, sample indices) or everything."""
+    f = traj.fields
+    sys_ = _system(scene)
+    sx = sys_.lat.scale[0]
+    nx = scene.geometry["nx"]
+    steady = traj.t >= scene.time["warmup"]
+    if batch is None:
+        sel = (slice(None), steady)
+    else:
+        sel = (slice(batch[0], batch[0] + 1), batch[1])
+    mass = f["row_mass"][sel].reshape(-1, f["row_mass"].shape[-1]).mean(0)
+    mx = f["row_mx"][sel].reshape(-1, mass.size).mean(0)
+    fxr = f["row_fx"][sel].reshape(-1, mass.size).mean(0)
+    rows = np.arange(1, mass.size - 1)
+    y = rows * sys_.lat.row_height
+    rho = mass[rows] / nx
+    u = mx[rows] * sx / mass[rows]
+    acc = fxr[rows] * sx / nx / rho
+    return dict(y=y, rho=rho, u=u, acc=acc, wall_top=fxr[-1] * sx / nx,
+                site_area=sys_.lat.site_area, dy=sys_.lat.row_height)
+
+
+def _fit_rows(p, skip):
+    return slice(skip, len(p["y"]) - skip)
+
+
+SKIP = 2  # rows next to each wall left out of fits: the Knudsen layer of bounce-back walls
+
+
+def _w(p):
+    """W with W'' = a (second-order discrete double integral over the fluid rows)."""
+    dy, a = p["dy"], p["acc"]
+    g = np.concatenate([[0.0], np.cumsum(a[:-1]) * dy])
+    return np.concatenate([[0.0], np.cumsum(g[1:]) * dy])
+
+
+def poiseuille_fit(p):
+    """u = A + B y - W(y) / nu by linear least squares on the interior rows: steady
+    Navier-Stokes nu u'' = -a(y) with the measured local force a (momentum injection depends
+    on the local occupations); A, B absorb the wall positions and slip. Returns nu."""
+    s = _fit_rows(p, SKIP)
+    X = np.stack([np.ones_like(p["y"]), p["y"], -_w(p)], 1)[s]
+    coef, *_ = np.linalg.lstsq(X, p["u"][s], rcond=None)
+    return 1.0 / coef[2]
+
+
+def _batched(traj, scene, fn):
+    value = fn(profile(traj, scene))
+    per = np.array([fn(profile(traj, scene, b)) for b in _batches(traj, scene)])
+    return value, per.std(ddof=1) / np.sqrt(len(per))
+
+
+@observable("poiseuille_viscosity", method="lattice_gas")
+def poiseuille_viscosity(traj, scene) -> float:
+    """Kinematic viscosity fitted to the coarse-grained Poiseuille profile, lattice units."""
+    return float(poiseuille_fit(profile(traj, scene)))
+
+
+@observable("poiseuille_viscosity_error", method="lattice_gas")
+def poiseuille_viscosity_error(traj, scene) -> float:
+    """Relative batch error of poiseuille_viscosity."""
+    v, e = _batched(traj, scene, poiseuille_fit)
+    return float(e / v)
+
+
+def theory_profile(p, nu):
+    """u = A + B y - W / nu with nu fixed (the theory) and A, B fitted: the analytic profile."""
+    s = _fit_rows(p, SKIP)
+    X = np.stack([np.ones_like(p["y"]), p["y"]], 1)
+    coef, *_ = np.linalg.lstsq(X[s], (p["u"] + _w(p) / nu)[s], rcond=None)
+    return X @ coef - _w(p) / nu
+
+
+@observable("poiseuille_profile_error", method="lattice_gas")
+def poiseuille_profile_error(traj, scene) -> float:
+    """rms over the interior rows of (u - u_theory) / max u, u_theory with the Boltzmann nu."""
+    from ..analytic.lattice_gas import lga_viscosity
+
+    p = profile(traj, scene)
+    s = _fit_rows(p, SKIP)
+    ref = theory_profile(p, lga_viscosity(scene))
+    return float(np.sqrt(np.mean((p["u"][s] - ref[s]) ** 2)) / np.abs(ref[s]).max())
+
+
+def couette_fit(p):
+    """Quadratic fit u = A + B y + C y^2 on the interior rows: (B, C)."""
+    s = _fit_rows(p, SKIP)
+    c = np.polyfit(p["y"][s], p["u"][s], 2)
+    return c[1] + 2 * c[0] * p["y"][s].mean(), c[0]
+
+
+def couette_nonlinearity_of(p):
+    """C (H/2)^2 / (B H): the quadratic part over the velocity difference across the fit."""
+    s = _fit_rows(p, SKIP)
+    h = p["y"][s][-1] - p["y"][s][0]
+    b, c = couette_fit(p)
+    return c * (h / 2) ** 2 / (b * h)
+
+
+@observable("couette_nonlinearity", method="lattice_gas")
+def couette_nonlinearity(traj, scene) -> float:
+    """|quadratic part| / linear velocity difference of the Couette profile (0: linear)."""
+    return float(abs(couette_nonlinearity_of(profile(traj, scene))))
+
+
+@observable("couette_nonlinearity_error", method="lattice_gas")
+def couette_nonlinearity_error(traj, scene) -> float:
+    """Absolute batch error of the (signed) nonlinearity."""
+    return float(_batched(traj, scene, couette_nonlinearity_of)[1])
+
+
+def couette_nu(p):
+    """nu = tau / (rho_area u'): tau the moving wall's momentum input per step and length."""
+    b, _ = couette_fit(p)
+    s = _fit_rows(p, SKIP)
+    rho_area = p["rho"][s].mean() / p["site_area"]
+    return p["wall_top"] / (rho_area * b)
+
+
+@observable("couette_viscosity", method="lattice_gas")
+def couette_viscosity(traj, scene) -> float:
+    """Kinematic viscosity from the wall stress and the Couette shear rate, lattice units."""
+    return float(couette_nu(profile(traj, scene)))
+
+
+@observable("couette_viscosity_error", method="lattice_gas")
+def couette_viscosity_error(traj, scene) -> float:
+    v, e = _batched(traj, scene, couette_nu)
+    return float(e / v)
+
+
+@observable("centreline_velocity", method="lattice_gas")
+def centreline_velocity(traj, scene) -> float:
+    """Largest coarse-grained row velocity, lattice units (the Mach-number check)."""
+    return float(np.abs(profile(traj, scene)["u"]).max())
