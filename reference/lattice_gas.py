@@ -159,6 +159,7 @@ class System:
         self.force = R.force_table(self.lat)
         self.mass = R.mass_table(self.lat)
         self.mx, self.my = R.momentum_tables(self.lat)
+        self.mx_up, self.mx_down = R.flux_tables(self.lat)
 
     def positions(self):
         """Site positions x, y (ny, nx), lattice units."""
@@ -228,7 +229,8 @@ class BitEngine:
         self.B, self.s, self.seed = B, system, seed
         self.K = B.kernels()
         self.K["nb"].set_num_threads(min(threads, self.K["nb"].config.NUMBA_NUM_THREADS))
-        self.sweep = self.K["tri"] if system.lat.name == "triangular" else self.K["sq"]
+        name = "tri" if system.lat.name == "triangular" else "sq"
+        self.sweep = self.K[name + ("_par" if threads > 1 else "")]
         self.a = B.pack(cells, system.lat.nbits)
         self.b = np.empty_like(self.a)
         self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
@@ -237,28 +239,15 @@ class BitEngine:
         self.dx, self.dy = system.lat.dx[:, :system.lat.moving].copy(), system.lat.dy[:system.lat.moving].copy()
         self.chir = 0 if system.chirality == "random" else 1
 
-    def _sweep(self, t, do_stream, do_collide):
-        self.sweep(self.a, self.b, t, do_stream, do_collide, self.s.code, self.chir, _keys(self.seed, t),
-                   self.solid, self.moving, self.fd, len(self.s.force_digits), self.wd,
-                   len(self.s.wall_digits), self.dx, self.dy, self.s.lat.rest)
-        self.a, self.b = self.b, self.a
-
     def advance(self, t0, n):
         if n <= 0:
             return
-        self._sweep(t0, False, True)
-        for t in range(t0 + 1, t0 + n):
-            self._sweep(t, True, True)
-        self._sweep(0, True, False)
+        self.a, self.b = self.sweep(self.a, self.b, t0, n, self.seed, self.s.code, self.chir, self.solid, self.moving,
+                   self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dx,
+                   self.dy, self.s.lat.rest)
 
     def state(self):
         return self.B.unpack(self.a)
-
-
-def _keys(seed, t) -> np.ndarray:
-    """Per-stream hash keys of step t, as in lattice_gas_rules.random_words (33 streams)."""
-    return np.array([(((seed * 1_000_003 + t) * 64 + k) * 0x10001) % 2 ** 64 for k in range(33)],
-                    dtype=np.uint64)
 
 
 # --- initial state -------------------------------------------------------------------------------
@@ -298,13 +287,16 @@ def initial_cells(scene, system, rng):
 # --- sampling ------------------------------------------------------------------------------------
 
 def sample(system, cells, seed, t, phase_exp, eu):
-    """Row sums (ny,) of mass, mx, my and of the collision phase's added mx; wave amplitudes."""
+    """Row sums (ny,) of mass, mx, my, of the collision phase's added mx, and of the mx leaving
+    each row upward / downward after the collision (the momentum flux across the row lines);
+    the complex amplitudes of the initial wave in momentum and in mass."""
     mass, mx, my = system.mass[cells], system.mx[cells], system.my[cells]
-    fx_ = system.mx[collide(system, cells, seed, t)] - mx
+    post = collide(system, cells, seed, t)
+    fx_ = system.mx[post] - mx
     sx, sy = system.lat.scale
     ju = (mx * sx) * eu[0] + (my * sy) * eu[1]
-    return (mass.sum(1), mx.sum(1), my.sum(1), fx_.sum(1),
-            (ju * phase_exp).sum(), (mass * phase_exp).sum())
+    return (mass.sum(1), mx.sum(1), my.sum(1), fx_.sum(1), system.mx_up[post].sum(1),
+            system.mx_down[post].sum(1), (ju * phase_exp).sum(), (mass * phase_exp).sum())
 
 
 def simulate(scene) -> Trajectory:
@@ -318,7 +310,7 @@ def simulate(scene) -> Trajectory:
     times = list(range(0, tm["steps"] + 1, every))
     if times[-1] != tm["steps"]:
         times.append(tm["steps"])
-    keys = ("row_mass", "row_mx", "row_my", "row_fx", "mode_j", "mode_rho")
+    keys = ("row_mass", "row_mx", "row_my", "row_fx", "row_up", "row_down", "mode_j", "mode_rho")
     out = {k: [] for k in keys}
     finals, run_s, setup_s = [], 0.0, _time.perf_counter() - t0
     for e in range(tm["ensemble"]):
@@ -363,8 +355,9 @@ def preflight(scene) -> list[Limit]:
         cmax = float(np.abs(lat.c @ wavevector(scene, system)[1]).max())
         limits.append(Limit("initial.amplitude", a, (1 / ini["d"] - 1) / (lat.alpha() * cmax),
                             "occupation d (1 + alpha c.u) must stay <= 1"))
-        limits.append(Limit("initial.amplitude", a, 0.3, "low-Mach hydrodynamics: |u| <= 0.3",
-                            refuse=False))
+        if a > 0.3:
+            limits.append(Limit("initial.amplitude", a, 0.3, f"shear-wave amplitude {a:g} > 0.3: "
+                                "beyond low-Mach hydrodynamics", refuse=False))
     if ini["flow"] == "sound_wave":
         limits.append(Limit("initial.amplitude", a, min(1 / ini["d"] - 1, 1.0),
                             "occupation d (1 + A cos) must stay in [0, 1]"))
@@ -374,8 +367,8 @@ def preflight(scene) -> list[Limit]:
         h = (scene.geometry["ny"] - 2) * lat.row_height
         accel = 2 * p * (1 - d) / lat.nbits  # 2 p d (1 - d) per site over rho = nbits d
         u_c = accel * h * h / (8 * nu)
-        bound = 0.3 * 8 * nu / (accel / p * h * h)
-        limits.append(Limit("effects.forcing.probability", p, bound,
-                            f"predicted centre-line velocity {u_c:.3g} (F H^2 / (8 nu), Boltzmann nu "
-                            f"= {nu:.4g}) should stay <= 0.3 (low Mach)", refuse=False))
+        if u_c > 0.3:
+            limits.append(Limit("effects.forcing.probability", p, 0.3 * p / u_c,
+                                f"predicted centre-line velocity {u_c:.3g} (F H^2 / (8 nu), Boltzmann "
+                                f"nu = {nu:.4g}) > 0.3: beyond low-Mach hydrodynamics", refuse=False))
     return limits

@@ -32,7 +32,8 @@ def kernels():
         import numba
 
         from .lattice_gas_numba import kernels as k
-        _K.update(tri=k.sweep_tri, sq=k.sweep_sq, copy=k.copy_kernel, nb=numba)
+        _K.update(tri=k.advance_tri, sq=k.advance_sq, tri_par=k.advance_tri_par, sq_par=k.advance_sq_par,
+                  copy=k.copy_kernel, nb=numba)
     return _K
 
 

@@ -171,6 +171,14 @@ def momentum_tables(lat: Lattice) -> tuple[np.ndarray, np.ndarray]:
     return mx.astype(np.int64), my.astype(np.int64)
 
 
+def flux_tables(lat: Lattice) -> tuple[np.ndarray, np.ndarray]:
+    """Integer x-momentum mx of a state's up-moving (c_y > 0) and down-moving links."""
+    s = np.arange(2 ** lat.nbits)
+    up = sum(((s >> k) & 1) * int(lat.mx[k]) for k in range(lat.nbits) if lat.my[k] > 0)
+    down = sum(((s >> k) & 1) * int(lat.mx[k]) for k in range(lat.nbits) if lat.my[k] < 0)
+    return np.asarray(up, np.int64), np.asarray(down, np.int64)
+
+
 # --- randomness: a counter-based hash, identical in numpy and in the bit-sliced kernels -------
 
 def splitmix64(z: np.ndarray) -> np.ndarray:

@@ -50,8 +50,7 @@ def get(src, k, j, w, ny, nw, dx, dy, stream):
         return pull(src, k, js, w, dx[js & 1, k], nw)
     return src[k, j, w]
 
-@nb.njit(parallel=True, cache=True)
-def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
+def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
               fdig, nf, wdig, nwd, dx, dy, rest):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
@@ -121,8 +120,7 @@ def sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             if rest:
                 dst[6, j, w] = n6
 
-@nb.njit(parallel=True, cache=True)
-def sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
+def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
              fdig, nf, wdig, nwd, dx, dy, rest):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
@@ -157,3 +155,79 @@ def copy_kernel(a, b):
     for i in nb.prange(a.shape[0]):
         b[i] = a[i]
 
+
+
+# one serial and one threaded build of each sweep (a serial build compiles faster; prange is
+# range there)
+sweep_tri = nb.njit(cache=True)(_sweep_tri)
+sweep_sq = nb.njit(cache=True)(_sweep_sq)
+sweep_tri_par = nb.njit(parallel=True, cache=True)(_sweep_tri)
+sweep_sq_par = nb.njit(parallel=True, cache=True)(_sweep_sq)
+
+
+@nb.njit(cache=True)
+def step_keys(seed, t, keys):
+    """keys[k] = (((seed 1000003 + t) 64 + k) 65537) mod 2^64, as lattice_gas_rules.random_words."""
+    base = np.uint64(seed) * np.uint64(1000003) + np.uint64(t)
+    for k in range(keys.shape[0]):
+        keys[k] = (base * np.uint64(64) + np.uint64(k)) * np.uint64(65537)
+
+
+@nb.njit(cache=True)
+def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
+    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+    keys = np.empty(33, np.uint64)
+    step_keys(seed, t0, keys)
+    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    for t in range(t0 + 1, t0 + n):
+        step_keys(seed, t, keys)
+        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        a, b = b, a
+    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    return a, b
+
+
+@nb.njit(cache=True)
+def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
+    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+    keys = np.empty(33, np.uint64)
+    step_keys(seed, t0, keys)
+    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    for t in range(t0 + 1, t0 + n):
+        step_keys(seed, t, keys)
+        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        a, b = b, a
+    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    return a, b
+
+
+@nb.njit(cache=True)
+def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
+    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+    keys = np.empty(33, np.uint64)
+    step_keys(seed, t0, keys)
+    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    for t in range(t0 + 1, t0 + n):
+        step_keys(seed, t, keys)
+        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        a, b = b, a
+    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    return a, b
+
+
+@nb.njit(cache=True)
+def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
+    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+    keys = np.empty(33, np.uint64)
+    step_keys(seed, t0, keys)
+    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    for t in range(t0 + 1, t0 + n):
+        step_keys(seed, t, keys)
+        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        a, b = b, a
+    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    return a, b

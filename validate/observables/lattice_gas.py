@@ -61,21 +61,33 @@ def shear_amplitude_ratio(traj, scene) -> float:
     return float(a[-1] / a[0])
 
 
+def jackknife(a, fn):
+    """(fn(mean of all rows), jackknife standard error from the leave-one-member-out means)."""
+    n = len(a)
+    full = fn(a.mean(0))
+    if n < 2:
+        return full, float("nan")
+    loo = np.array([fn((a.sum(0) - a[i]) / (n - 1)) for i in range(n)])
+    return full, float(np.sqrt((n - 1) / n * ((loo - loo.mean()) ** 2).sum()))
+
+
 def _decay_rates(traj, scene):
-    """Per member: gamma from a least-squares fit of log a(t) on the samples t >= warmup with
-    a_mean(t) >= e^-1.5 a_mean(0) (signal well above the thermal noise)."""
+    """gamma (1/step) from a least-squares fit of log a(t) to the ensemble-mean amplitude on the
+    samples t >= warmup with a(t) >= e^-1 a(0) (signal well above the thermal noise), and
+    its jackknife error over the members."""
     a = _projection(traj)
     mean = a.mean(0)
-    use = (traj.t >= scene.time["warmup"]) & (mean >= np.exp(-1.5) * mean[0])
+    use = (traj.t >= scene.time["warmup"]) & (mean >= np.exp(-1.0) * mean[0])
     if use.sum() < 3:
         raise ValueError(f"{scene.path}: fewer than 3 samples in the decay fit; sample more often")
     t = traj.t[use]
-    pooled = -np.polyfit(t, np.log(mean[use]), 1)[0]
-    per = []
-    for row in a[:, use]:
-        ok = row > 0
-        per.append(-np.polyfit(t[ok], np.log(row[ok]), 1)[0])
-    return pooled, np.array(per)
+
+    def rate(m):
+        m = m[use]
+        ok = m > 0
+        return -np.polyfit(t[ok], np.log(m[ok]), 1)[0]
+
+    return jackknife(a, rate)
 
 
 def _k2(scene):
@@ -93,8 +105,8 @@ def shear_viscosity(traj, scene) -> float:
 @observable("shear_viscosity_error", method="lattice_gas")
 def shear_viscosity_error(traj, scene) -> float:
     """Relative statistical error of shear_viscosity: std of the members' fits / sqrt(E)."""
-    pooled, per = _decay_rates(traj, scene)
-    return float(per.std(ddof=1) / np.sqrt(len(per)) / pooled)
+    gamma, err = _decay_rates(traj, scene)
+    return float(err / gamma)
 
 
 def _sound(traj, scene):
@@ -111,7 +123,7 @@ def _sound(traj, scene):
         p, _ = curve_fit(model, t, y, p0=(y[0], 1e-3, k / np.sqrt(2), 0.0), maxfev=20000)
         return np.sqrt(p[2] ** 2 + p[1] ** 2) / k
 
-    return fit(a.mean(0)), np.array([fit(y) for y in a])
+    return jackknife(a, fit)
 
 
 @observable("sound_speed", method="lattice_gas")
@@ -123,8 +135,8 @@ def sound_speed(traj, scene) -> float:
 
 @observable("sound_speed_error", method="lattice_gas")
 def sound_speed_error(traj, scene) -> float:
-    pooled, per = _sound(traj, scene)
-    return float(per.std(ddof=1) / np.sqrt(len(per)) / pooled)
+    c, err = _sound(traj, scene)
+    return float(err / c)
 
 
 # --- steady channel flows ------------------------------------------------------------------------
@@ -154,12 +166,16 @@ def profile(traj, scene, batch=None):
     mass = f["row_mass"][sel].reshape(-1, f["row_mass"].shape[-1]).mean(0)
     mx = f["row_mx"][sel].reshape(-1, mass.size).mean(0)
     fxr = f["row_fx"][sel].reshape(-1, mass.size).mean(0)
+    up = f["row_up"][sel].reshape(-1, mass.size).mean(0)
+    down = f["row_down"][sel].reshape(-1, mass.size).mean(0)
     rows = np.arange(1, mass.size - 1)
     y = rows * sys_.lat.row_height
     rho = mass[rows] / nx
     u = mx[rows] * sx / mass[rows]
     acc = fxr[rows] * sx / nx / rho
-    return dict(y=y, rho=rho, u=u, acc=acc, wall_top=fxr[-1] * sx / nx,
+    # x-momentum crossing the line between fluid rows j and j+1 upward, per step and length
+    flux = (up[rows[:-1]] - down[rows[1:]]) * sx / nx
+    return dict(y=y, rho=rho, u=u, acc=acc, wall_top=fxr[-1] * sx / nx, flux=flux,
                 site_area=sys_.lat.site_area, dy=sys_.lat.row_height)
 
 
@@ -253,11 +269,14 @@ def couette_nonlinearity_error(traj, scene) -> float:
 
 
 def couette_nu(p):
-    """nu = tau / (rho_area u'): tau the moving wall's momentum input per step and length."""
+    """nu = tau / (rho_area u'): tau = -(x-momentum flux upward across a row line), per step
+    and unit length, averaged over the lines between interior rows (in the steady state it is
+    the same on every line and equals the moving wall's momentum input)."""
     b, _ = couette_fit(p)
     s = _fit_rows(p, SKIP)
     rho_area = p["rho"][s].mean() / p["site_area"]
-    return p["wall_top"] / (rho_area * b)
+    tau = -p["flux"][SKIP:len(p["flux"]) - SKIP].mean()
+    return tau / (rho_area * b)
 
 
 @observable("couette_viscosity", method="lattice_gas")
