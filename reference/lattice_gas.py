@@ -17,9 +17,12 @@ version (the specification), and 'bitsliced', 64 sites per uint64 word in numba
 (reference.lattice_gas_bits; HPP and FHP-I). Mass and momentum are conserved exactly.
 
 Units: lattice units (link length 1, one step = one time unit); rows y_j = j * row_height.
-Sampled fields (E ensembles, S samples): row sums of mass, of integer momenta mx, my
-(p = (mx sx, my sy), lattice_gas_rules) and of the x-momentum the collision phase adds
-(forcing, walls), plus the complex Fourier amplitude of the initial wave.
+Sampled fields (E ensembles, S samples): snapshot row sums of mass and of the integer momenta
+mx, my (p = (mx sx, my sy), lattice_gas_rules) and the complex Fourier amplitudes of the
+initial wave; and, accumulated over EVERY step since the previous sample (time averages at
+no sampling cost), acc_counts (E, S, 2, nbits, ny): the particles on each link per row before
+(0) and after (1) the collision, from which the observables build density, velocity, the
+collision phase's force (forcing, walls) and the momentum flux across rows.
 """
 from __future__ import annotations
 
@@ -208,13 +211,25 @@ def stream(system, cells):
     return out
 
 
+def plane_counts(system, cells) -> np.ndarray:
+    """(nbits, ny) number of particles on each link, per row."""
+    return np.stack([((cells >> k) & 1).sum(1) for k in range(system.lat.nbits)]).astype(np.int64)
+
+
 class LutEngine:
+    """advance(t0, n, counts): n steps; counts (2, nbits, ny) += per-row link occupations
+    before (0) and after (1) each collision, when given."""
+
     def __init__(self, system, cells, seed):
         self.s, self.cells, self.seed = system, cells, seed
 
-    def advance(self, t0, n):
+    def advance(self, t0, n, counts=None):
         for t in range(t0, t0 + n):
-            self.cells = stream(self.s, collide(self.s, self.cells, self.seed, t))
+            post = collide(self.s, self.cells, self.seed, t)
+            if counts is not None:
+                counts[0] += plane_counts(self.s, self.cells)
+                counts[1] += plane_counts(self.s, post)
+            self.cells = stream(self.s, post)
 
     def state(self):
         return self.cells
@@ -239,12 +254,15 @@ class BitEngine:
         self.dx, self.dy = system.lat.dx[:, :system.lat.moving].copy(), system.lat.dy[:system.lat.moving].copy()
         self.chir = 0 if system.chirality == "random" else 1
 
-    def advance(self, t0, n):
+    def advance(self, t0, n, counts=None):
         if n <= 0:
             return
-        self.a, self.b = self.sweep(self.a, self.b, t0, n, self.seed, self.s.code, self.chir, self.solid, self.moving,
-                   self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dx,
-                   self.dy, self.s.lat.rest)
+        acc = counts is not None
+        c = counts if acc else np.zeros((2, self.s.lat.nbits, self.s.shape[0]), np.int64)
+        self.a, self.b = self.sweep(
+            self.a, self.b, t0, n, self.seed, self.s.code, self.chir, self.solid, self.moving,
+            self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dx, self.dy,
+            self.s.lat.rest, acc, c)
 
     def state(self):
         return self.B.unpack(self.a)
@@ -286,17 +304,13 @@ def initial_cells(scene, system, rng):
 
 # --- sampling ------------------------------------------------------------------------------------
 
-def sample(system, cells, seed, t, phase_exp, eu):
-    """Row sums (ny,) of mass, mx, my, of the collision phase's added mx, and of the mx leaving
-    each row upward / downward after the collision (the momentum flux across the row lines);
-    the complex amplitudes of the initial wave in momentum and in mass."""
+def sample(system, cells, phase_exp, eu):
+    """Snapshot row sums (ny,) of mass, mx, my; complex amplitudes of the initial wave in the
+    momentum along e_u and in the mass."""
     mass, mx, my = system.mass[cells], system.mx[cells], system.my[cells]
-    post = collide(system, cells, seed, t)
-    fx_ = system.mx[post] - mx
     sx, sy = system.lat.scale
     ju = (mx * sx) * eu[0] + (my * sy) * eu[1]
-    return (mass.sum(1), mx.sum(1), my.sum(1), fx_.sum(1), system.mx_up[post].sum(1),
-            system.mx_down[post].sum(1), (ju * phase_exp).sum(), (mass * phase_exp).sum())
+    return mass.sum(1), mx.sum(1), my.sum(1), (ju * phase_exp).sum(), (mass * phase_exp).sum()
 
 
 def simulate(scene) -> Trajectory:
@@ -310,7 +324,7 @@ def simulate(scene) -> Trajectory:
     times = list(range(0, tm["steps"] + 1, every))
     if times[-1] != tm["steps"]:
         times.append(tm["steps"])
-    keys = ("row_mass", "row_mx", "row_my", "row_fx", "row_up", "row_down", "mode_j", "mode_rho")
+    keys = ("row_mass", "row_mx", "row_my", "mode_j", "mode_rho")
     out = {k: [] for k in keys}
     finals, run_s, setup_s = [], 0.0, _time.perf_counter() - t0
     for e in range(tm["ensemble"]):
@@ -321,18 +335,22 @@ def simulate(scene) -> Trajectory:
                else LutEngine(system, cells, seed))
         setup_s += _time.perf_counter() - t1
         rows = {k: [] for k in keys}
-        last = 0
+        last, acc = 0, []
         for t in times:
+            counts = np.zeros((2, system.lat.nbits, system.shape[0]), np.int64)
             t1 = _time.perf_counter()
-            eng.advance(last, t - last)
+            eng.advance(last, t - last, counts)
             run_s += _time.perf_counter() - t1
             last = t
-            for k, v in zip(keys, sample(system, eng.state(), seed, t, phase_exp, eu)):
+            acc.append(counts)
+            for k, v in zip(keys, sample(system, eng.state(), phase_exp, eu)):
                 rows[k].append(v)
         finals.append(eng.state())
         for k in keys:
             out[k].append(np.array(rows[k]))
+        out.setdefault("acc_counts", []).append(np.array(acc))
     fields = {k: np.array(v) for k, v in out.items()}
+    fields["acc_steps"] = np.diff(np.array([0] + times))
     fields["cells"] = np.array(finals)
     fields["solid"] = system.solid
     return Trajectory(np.array(times, float), fields=fields, meta=dict(

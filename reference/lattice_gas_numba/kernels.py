@@ -11,6 +11,17 @@ ONE, Z = np.uint64(1), np.uint64(0)
 S63, S30, S27, S31 = np.uint64(63), np.uint64(30), np.uint64(27), np.uint64(31)
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 ODD = np.uint64(0xAAAAAAAAAAAAAAAA)
+M1, M2 = np.uint64(0x5555555555555555), np.uint64(0x3333333333333333)
+M4, H01 = np.uint64(0x0F0F0F0F0F0F0F0F), np.uint64(0x0101010101010101)
+
+@nb.njit(inline="always", cache=True)
+def popc(x):
+    """Number of set bits of a uint64 (SWAR)."""
+    x = x - ((x >> ONE) & M1)
+    x = (x & M2) + ((x >> np.uint64(2)) & M2)
+    x = (x + (x >> np.uint64(4))) & M4
+    return np.int64((x * H01) >> np.uint64(56))
+
 
 @nb.njit(inline="always", cache=True)
 def mix(z):
@@ -51,7 +62,7 @@ def get(src, k, j, w, ny, nw, dx, dy, stream):
     return src[k, j, w]
 
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-              fdig, nf, wdig, nwd, dx, dy, rest):
+              fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
         for w in range(nw):
@@ -64,6 +75,15 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             n6 = src[6, j, w] if rest else Z
             if collide:
                 idx = np.uint64(j * nw + w)
+                if acc:
+                    counts[0, 0, j] += popc(n0)
+                    counts[0, 1, j] += popc(n1)
+                    counts[0, 2, j] += popc(n2)
+                    counts[0, 3, j] += popc(n3)
+                    counts[0, 4, j] += popc(n4)
+                    counts[0, 5, j] += popc(n5)
+                    if rest:
+                        counts[0, 6, j] += popc(n6)
                 if model >= 2:
                     if chir == 0:
                         r = mix(idx * CI + keys[0])
@@ -115,13 +135,22 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     m = c4 & ~c5 & mv
                     c4, c5 = c4 ^ m, c5 ^ m
                 n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
+                if acc:
+                    counts[1, 0, j] += popc(n0)
+                    counts[1, 1, j] += popc(n1)
+                    counts[1, 2, j] += popc(n2)
+                    counts[1, 3, j] += popc(n3)
+                    counts[1, 4, j] += popc(n4)
+                    counts[1, 5, j] += popc(n5)
+                    if rest:
+                        counts[1, 6, j] += popc(n6)
             dst[0, j, w], dst[1, j, w], dst[2, j, w] = n0, n1, n2
             dst[3, j, w], dst[4, j, w], dst[5, j, w] = n3, n4, n5
             if rest:
                 dst[6, j, w] = n6
 
 def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-             fdig, nf, wdig, nwd, dx, dy, rest):
+             fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
         for w in range(nw):
@@ -131,6 +160,11 @@ def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
             if collide:
                 idx = np.uint64(j * nw + w)
+                if acc:
+                    counts[0, 0, j] += popc(n0)
+                    counts[0, 1, j] += popc(n1)
+                    counts[0, 2, j] += popc(n2)
+                    counts[0, 3, j] += popc(n3)
                 if model == 1:
                     p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
                     c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
@@ -147,6 +181,11 @@ def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     m = c2 & ~c0 & moving[j, w] & bern(idx, keys, 17, wdig, nwd)
                     c2, c0 = c2 ^ m, c0 ^ m
                 n0, n1, n2, n3 = c0, c1, c2, c3
+                if acc:
+                    counts[1, 0, j] += popc(n0)
+                    counts[1, 1, j] += popc(n1)
+                    counts[1, 2, j] += popc(n2)
+                    counts[1, 3, j] += popc(n3)
             dst[0, j, w], dst[1, j, w], dst[2, j, w], dst[3, j, w] = n0, n1, n2, n3
 
 @nb.njit(parallel=True, cache=True)
@@ -174,60 +213,61 @@ def step_keys(seed, t, keys):
 
 
 @nb.njit(cache=True)
-def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest,
+                acc, counts):
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
     step_keys(seed, t0, keys)
-    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
         a, b = b, a
-    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
     step_keys(seed, t0, keys)
-    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
         a, b = b, a
-    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
     step_keys(seed, t0, keys)
-    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
         a, b = b, a
-    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest):
+def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
     step_keys(seed, t0, keys)
-    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
         a, b = b, a
-    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest)
+    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
     return a, b

@@ -142,8 +142,10 @@ def sound_speed_error(traj, scene) -> float:
 # --- steady channel flows ------------------------------------------------------------------------
 
 def _batches(traj, scene):
-    """Steady samples split into batches: list of (E, S) index sets -> averaged row fields."""
-    steady = np.flatnonzero(traj.t >= scene.time["warmup"])
+    """Steady chunks split into batches: (member, sample indices) for BLOCKS time blocks of
+    every member."""
+    start = traj.t - traj.fields["acc_steps"]
+    steady = np.flatnonzero((start >= scene.time["warmup"]) & (traj.fields["acc_steps"] > 0))
     if len(steady) < BLOCKS:
         raise ValueError(f"{scene.path}: fewer than {BLOCKS} samples after time.warmup")
     blocks = np.array_split(steady, BLOCKS)
@@ -151,32 +153,33 @@ def _batches(traj, scene):
 
 
 def profile(traj, scene, batch=None):
-    """Coarse-grained channel fields on the fluid rows: y (R,), rho per site, u_x, and the
-    collision-phase x-force per site a = F / rho (R,), plus the top wall's x-momentum input per
-    step and unit length; averaged over `batch` = (member, sample indices) or everything."""
-    f = traj.fields
+    """Coarse-grained channel fields on the fluid rows, time-averaged over every step after
+    time.warmup (acc_counts): y (R,), rho per site, u_x, the collision-phase x-force per unit
+    mass a (R,), the top wall's x-momentum input per step and unit length, and the x-momentum
+    flux upward across the line between fluid rows j, j+1 (R-1,) per step and unit length;
+    averaged over `batch` = (member, sample indices) or over everything."""
     sys_ = _system(scene)
-    sx = sys_.lat.scale[0]
-    nx = scene.geometry["nx"]
-    steady = traj.t >= scene.time["warmup"]
+    lat = sys_.lat
+    sx, nx = lat.scale[0], scene.geometry["nx"]
+    cnt, steps = traj.fields["acc_counts"], traj.fields["acc_steps"]
+    chunk_start = traj.t - steps
+    use = np.flatnonzero((chunk_start >= scene.time["warmup"]) & (steps > 0))
     if batch is None:
-        sel = (slice(None), steady)
+        c, n = cnt[:, use].sum((0, 1)), steps[use].sum() * cnt.shape[0]
     else:
-        sel = (slice(batch[0], batch[0] + 1), batch[1])
-    mass = f["row_mass"][sel].reshape(-1, f["row_mass"].shape[-1]).mean(0)
-    mx = f["row_mx"][sel].reshape(-1, mass.size).mean(0)
-    fxr = f["row_fx"][sel].reshape(-1, mass.size).mean(0)
-    up = f["row_up"][sel].reshape(-1, mass.size).mean(0)
-    down = f["row_down"][sel].reshape(-1, mass.size).mean(0)
+        c, n = cnt[batch[0], batch[1]].sum(0), steps[batch[1]].sum()
+    pre, post = c[0] / n, c[1] / n  # (nbits, ny) mean occupations per row and step
+    mx = lat.mx.astype(float)
+    mass, px = pre.sum(0), mx @ pre
+    fxr = mx @ (post - pre)
+    up = np.where(lat.my > 0, mx, 0.0) @ post
+    down = np.where(lat.my < 0, mx, 0.0) @ post
     rows = np.arange(1, mass.size - 1)
-    y = rows * sys_.lat.row_height
     rho = mass[rows] / nx
-    u = mx[rows] * sx / mass[rows]
-    acc = fxr[rows] * sx / nx / rho
-    # x-momentum crossing the line between fluid rows j and j+1 upward, per step and length
-    flux = (up[rows[:-1]] - down[rows[1:]]) * sx / nx
-    return dict(y=y, rho=rho, u=u, acc=acc, wall_top=fxr[-1] * sx / nx, flux=flux,
-                site_area=sys_.lat.site_area, dy=sys_.lat.row_height)
+    return dict(y=rows * lat.row_height, rho=rho, u=px[rows] * sx / mass[rows],
+                acc=fxr[rows] * sx / nx / rho, wall_top=fxr[-1] * sx / nx,
+                flux=(up[rows[:-1]] - down[rows[1:]]) * sx / nx,
+                site_area=lat.site_area, dy=lat.row_height)
 
 
 def _fit_rows(p, skip):
