@@ -46,32 +46,38 @@ def bern(idx, keys, s0, digits, ndig):
     return x
 
 @nb.njit(inline="always", cache=True)
-def pull(src, k, js, w, s, nw):
+def pull(src, k, js, w, wm, wp, s):
+    """Word w of link k pulled from row js shifted by s in {-1, 0, 1} sites (wm, wp: w -+ 1
+    with wrap-around)."""
     v = src[k, js, w]
     if s == 1:
-        return (v << ONE) | (src[k, js, (w - 1) % nw] >> S63)
+        return (v << ONE) | (src[k, js, wm] >> S63)
     if s == -1:
-        return (v >> ONE) | (src[k, js, (w + 1) % nw] << S63)
+        return (v >> ONE) | (src[k, js, wp] << S63)
     return v
 
-@nb.njit(inline="always", cache=True)
-def get(src, k, j, w, ny, nw, dx, dy, stream):
-    if stream:
-        js = (j - dy[k]) % ny
-        return pull(src, k, js, w, dx[js & 1, k], nw)
-    return src[k, j, w]
 
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
               fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
+        # source row and column shift of every link, once per row (no divisions per word)
+        r0, r1, r2, r3, r4, r5 = j, j, j, j, j, j
+        s0, s1, s2, s3, s4, s5 = 0, 0, 0, 0, 0, 0
+        if stream:
+            r0, r1, r2 = (j - dy[0]) % ny, (j - dy[1]) % ny, (j - dy[2]) % ny
+            r3, r4, r5 = (j - dy[3]) % ny, (j - dy[4]) % ny, (j - dy[5]) % ny
+            s0, s1, s2 = dx[r0 & 1, 0], dx[r1 & 1, 1], dx[r2 & 1, 2]
+            s3, s4, s5 = dx[r3 & 1, 3], dx[r4 & 1, 4], dx[r5 & 1, 5]
         for w in range(nw):
-            n0 = get(src, 0, j, w, ny, nw, dx, dy, stream)
-            n1 = get(src, 1, j, w, ny, nw, dx, dy, stream)
-            n2 = get(src, 2, j, w, ny, nw, dx, dy, stream)
-            n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
-            n4 = get(src, 4, j, w, ny, nw, dx, dy, stream)
-            n5 = get(src, 5, j, w, ny, nw, dx, dy, stream)
+            wm = w - 1 if w > 0 else nw - 1
+            wp = w + 1 if w < nw - 1 else 0
+            n0 = pull(src, 0, r0, w, wm, wp, s0)
+            n1 = pull(src, 1, r1, w, wm, wp, s1)
+            n2 = pull(src, 2, r2, w, wm, wp, s2)
+            n3 = pull(src, 3, r3, w, wm, wp, s3)
+            n4 = pull(src, 4, r4, w, wm, wp, s4)
+            n5 = pull(src, 5, r5, w, wm, wp, s5)
             n6 = src[6, j, w] if rest else Z
             if collide:
                 idx = np.uint64(j * nw + w)
@@ -153,11 +159,18 @@ def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
              fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
+        r0, r1, r2, r3 = j, j, j, j
+        s0, s1, s2, s3 = 0, 0, 0, 0
+        if stream:
+            r0, r1, r2, r3 = (j - dy[0]) % ny, (j - dy[1]) % ny, (j - dy[2]) % ny, (j - dy[3]) % ny
+            s0, s1, s2, s3 = dx[0, 0], dx[0, 1], dx[0, 2], dx[0, 3]
         for w in range(nw):
-            n0 = get(src, 0, j, w, ny, nw, dx, dy, stream)
-            n1 = get(src, 1, j, w, ny, nw, dx, dy, stream)
-            n2 = get(src, 2, j, w, ny, nw, dx, dy, stream)
-            n3 = get(src, 3, j, w, ny, nw, dx, dy, stream)
+            wm = w - 1 if w > 0 else nw - 1
+            wp = w + 1 if w < nw - 1 else 0
+            n0 = pull(src, 0, r0, w, wm, wp, s0)
+            n1 = pull(src, 1, r1, w, wm, wp, s1)
+            n2 = pull(src, 2, r2, w, wm, wp, s2)
+            n3 = pull(src, 3, r3, w, wm, wp, s3)
             if collide:
                 idx = np.uint64(j * nw + w)
                 if acc:
