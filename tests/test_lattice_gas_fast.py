@@ -1,0 +1,35 @@
+"""The bit-sliced engine (reference.lattice_gas_bits, numba) gives the SAME states and the same
+per-row link counts as the readable look-up-table engine, bit for bit, for every model and
+boundary it implements (exact tier)."""
+import numpy as np
+import pytest
+
+from reference import lattice_gas as lg
+from reference import lattice_gas_bits as B
+from test_lattice_gas import make
+
+CONFIGS = [
+    dict(lattice="square", model="hpp"),
+    dict(lattice="square", model="hpp", walls=0.4, force=0.02),
+    dict(lattice="triangular", model="fhp1"),
+    dict(lattice="triangular", model="fhp1", chirality="alternating"),
+    dict(lattice="triangular", model="fhp1", walls=0.3, force=0.01),
+    dict(lattice="triangular", model=None),
+    dict(lattice="triangular", model="fhp2", rest=True),
+    dict(lattice="triangular", model="fhp2", rest=True, walls=0.5, force=0.01, chirality="alternating"),
+]
+
+
+@pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
+def test_bitsliced_equals_lookup_table(cfg):
+    sc = make(nx=128, ny=16, steps=120, **cfg)
+    a = lg.simulate(sc)
+    b = lg.simulate(sc.override({"time.implementation": "bitsliced"}))
+    assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
+    assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
+    assert np.array_equal(a.fields["row_mx"], b.fields["row_mx"])
+
+
+def test_pack_unpack_round_trip():
+    cells = np.random.default_rng(0).integers(0, 128, size=(6, 192), dtype=np.uint8)
+    assert np.array_equal(B.unpack(B.pack(cells, 7)), cells)
