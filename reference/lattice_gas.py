@@ -59,7 +59,8 @@ METHOD = fx.method(
                           low_inclusive=True),
         },
         "time": {
-            "steps": Field("int", doc="time steps", low=0),
+            "steps": Field("float", doc="time steps (a whole number; a float so that work-precision "
+                           "studies can sweep it)", low=0.0),
             "sample_every": Field("int", 10, "steps between samples", low=0),
             "warmup": Field("int", 0, "steps before steady-state averaging starts", low=0,
                             low_inclusive=True),
@@ -131,6 +132,8 @@ class System:
 
     def __init__(self, scene):
         g, path = scene.geometry, scene.path
+        if scene.time["steps"] != int(scene.time["steps"]):
+            raise SceneError(path, "time.steps", f"must be a whole number, got {scene.time['steps']}")
         if g["nx"] % 64:
             raise SceneError(path, "geometry.nx", f"must be a multiple of 64 (bit-sliced words), got {g['nx']}")
         if g["lattice"] == "triangular" and g["ny"] % 2:
@@ -320,10 +323,10 @@ def simulate(scene) -> Trajectory:
     x, y = system.positions()
     kv, eu = wavevector(scene, system)
     phase_exp = np.exp(-1j * (kv[0] * x + kv[1] * y))
-    every = tm["sample_every"]
-    times = list(range(0, tm["steps"] + 1, every))
-    if times[-1] != tm["steps"]:
-        times.append(tm["steps"])
+    every, steps = tm["sample_every"], int(tm["steps"])
+    times = list(range(0, steps + 1, every))
+    if times[-1] != steps:
+        times.append(steps)
     keys = ("row_mass", "row_mx", "row_my", "mode_j", "mode_rho")
     out = {k: [] for k in keys}
     finals, run_s, setup_s = [], 0.0, _time.perf_counter() - t0
@@ -354,8 +357,8 @@ def simulate(scene) -> Trajectory:
     fields["cells"] = np.array(finals)
     fields["solid"] = system.solid
     return Trajectory(np.array(times, float), fields=fields, meta=dict(
-        steps=tm["steps"], dt=1.0, setup_s=setup_s, run_s=run_s, engine_impl=tm["implementation"],
-        site_updates=tm["steps"] * tm["ensemble"] * system.shape[0] * system.shape[1],
+        steps=steps, dt=1.0, setup_s=setup_s, run_s=run_s, engine_impl=tm["implementation"],
+        site_updates=steps * tm["ensemble"] * system.shape[0] * system.shape[1],
         force_probability=R.used_probability(system.force_digits) if system.force_digits else 0.0,
         wall_probability=R.used_probability(system.wall_digits) if system.wall_digits else 0.0,
         terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in system.terms]))

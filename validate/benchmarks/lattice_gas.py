@@ -1,0 +1,120 @@
+"""Lattice-gas throughput: site updates per second of the readable look-up-table engine (numpy)
+and of the bit-sliced engine (numba), FHP-I and HPP, at 1024^2 and 4096^2 sites, 1 and 2
+threads, beside the machine's memory bandwidth measured in the same run (chapter 10.3.3: a
+lattice gas is memory cycling through a look-up table, so memory bandwidth is its ceiling).
+
+Bandwidth: a STREAM-style copy (McCalpin 1995) of a 256 MiB uint64 array with the same numba
+threads, bytes = read + write, median of repeats. A bit-sliced site update moves nbits bits in
+and nbits out: 1.5 bytes for FHP-I, 1 byte for HPP; fraction of the ceiling = bytes per site x
+site updates per second / copy bandwidth. Every timed bit-sliced configuration is first run
+from the same state as the look-up-table engine and asserted to give identical states.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from reference import lattice_gas as lg
+from reference import scene as scene_mod
+from . import benchmark
+
+MODELS = {"fhp1": ("triangular", 1.5), "hpp": ("square", 1.0)}
+
+
+def _scene(model, n):
+    lattice = MODELS[model][0]
+    raw = {"case": {"method": "lattice_gas", "title": "bench"},
+           "geometry": {"lattice": lattice, "nx": n, "ny": n},
+           "initial": {"d": 0.3, "flow": "shear_wave", "amplitude": 0.1, "seed": 1},
+           "time": {"steps": 1, "implementation": "bitsliced"},
+           "effects": {"collision": {"model": model, "chirality": "random"}}}
+    return scene_mod.from_dict(raw, f"<bench {model} {n}>")
+
+
+def bandwidth(threads, mib=256, repeats=5) -> float:
+    """Copy bandwidth in bytes/s (read + write) with `threads` numba threads."""
+    from reference import lattice_gas_bits as B
+
+    K = B.kernels()
+    K["nb"].set_num_threads(threads)
+    a = np.ones(mib * 2 ** 20 // 8, np.uint64)
+    b = np.empty_like(a)
+    K["copy"](a, b)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        K["copy"](a, b)
+        times.append(time.perf_counter() - t0)
+    return 2 * a.nbytes / float(np.median(times))
+
+
+def _rate(engine, steps, repeats):
+    engine.advance(0, 2)  # warm-up
+    times = []
+    for r in range(repeats):
+        t0 = time.perf_counter()
+        engine.advance(2 + r * steps, steps)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)), float(np.min(times))
+
+
+def measure(model, n, threads, quick):
+    """Rows for one model and size: LUT (1 thread) and bit-sliced at each thread count."""
+    sc = _scene(model, n)
+    sys_ = lg.System(sc)
+    cells = lg.initial_cells(sc, sys_, np.random.default_rng(0))
+    sites = n * n
+    rows = []
+    lut = lg.LutEngine(sys_, cells.copy(), seed=7)
+    lut_steps = 1 if n >= 4096 or quick else 3
+    med, best = _rate(lut, lut_steps, 1 if quick else 3)
+    rows.append(dict(model=model, size=f"{n}^2", implementation="lut (numpy)", threads=1,
+                     site_updates_per_s=sites * lut_steps / med, best_per_s=sites * lut_steps / best,
+                     bytes_per_site=None, fraction_of_ceiling=None, identical="reference"))
+    ref = lg.LutEngine(sys_, cells.copy(), seed=7)
+    ref.advance(0, 3)
+    for th in threads:
+        check = lg.BitEngine(sys_, cells.copy(), 7, th)
+        check.advance(0, 3)
+        same = bool(np.array_equal(check.state(), ref.state()))
+        assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
+        eng = lg.BitEngine(sys_, cells.copy(), 7, th)
+        steps = max(4, int((2e8 if quick else 2e9) / sites))
+        med, best = _rate(eng, steps, 3)
+        rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
+                         site_updates_per_s=sites * steps / med, best_per_s=sites * steps / best,
+                         bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, identical=same))
+    return rows
+
+
+@benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling")
+def lattice_gas_benchmark(quick: bool) -> dict:
+    from reference import lattice_gas_bits as B
+
+    nb = B.kernels()["nb"]
+    threads = [t for t in (1, 2) if t <= nb.config.NUMBA_NUM_THREADS]
+    sizes = [1024] if quick else [1024, 4096]
+    bw = {t: bandwidth(t, 64 if quick else 256) for t in threads}
+    rows = []
+    for model in MODELS:
+        for n in sizes:
+            rows += measure(model, n, threads, quick)
+    for r in rows:
+        if r["bytes_per_site"]:
+            r["memory_GB_per_s"] = r["bytes_per_site"] * r["site_updates_per_s"] / 1e9
+            r["ceiling_GB_per_s"] = bw[r["threads"]] / 1e9
+            r["fraction_of_ceiling"] = r["bytes_per_site"] * r["site_updates_per_s"] / bw[r["threads"]]
+    lut = {(r["model"], r["size"]): r["site_updates_per_s"] for r in rows if r["threads"] == 1
+           and r["implementation"].startswith("lut")}
+    for r in rows:
+        r["speedup_vs_lut"] = r["site_updates_per_s"] / lut[(r["model"], r["size"])]
+    notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t] / 1e9:.2f} GB/s" for t in threads]
+    notes.append("medians of 3 timed repeats after a warm-up; bit-sliced states asserted identical "
+                 "to the look-up-table engine after 3 steps from the same state")
+    if quick:
+        notes.append("quick mode: 1024^2 only, fewer steps")
+    cols = ["model", "size", "implementation", "threads", "site_updates_per_s", "best_per_s",
+            "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
+            "fraction_of_ceiling", "identical"]
+    return {"columns": cols, "rows": [{c: r.get(c) for c in cols} for r in rows], "notes": notes}
