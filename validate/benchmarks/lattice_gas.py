@@ -105,16 +105,22 @@ def lattice_gas_benchmark(quick: bool) -> dict:
             r["memory_GB_per_s"] = r["bytes_per_site"] * r["site_updates_per_s"] / 1e9
             r["ceiling_GB_per_s"] = bw[r["threads"]] / 1e9
             r["fraction_of_ceiling"] = r["bytes_per_site"] * r["site_updates_per_s"] / bw[r["threads"]]
+            r["best_fraction"] = r["bytes_per_site"] * r["best_per_s"] / bw[r["threads"]]
     lut = {(r["model"], r["size"]): r["site_updates_per_s"] for r in rows if r["threads"] == 1
            and r["implementation"].startswith("lut")}
     for r in rows:
         r["speedup_vs_lut"] = r["site_updates_per_s"] / lut[(r["model"], r["size"])]
+    import os
+
     notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t] / 1e9:.2f} GB/s" for t in threads]
+    notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
+                 "end of the run (other processes share the cores: a load above the core count makes "
+                 "the 2-thread rows and the bandwidth unreliable)")
     notes.append("medians of 3 timed repeats after a warm-up; bit-sliced states asserted identical "
                  "to the look-up-table engine after 3 steps from the same state")
     if quick:
         notes.append("quick mode: 1024^2 only, fewer steps")
     cols = ["model", "size", "implementation", "threads", "site_updates_per_s", "best_per_s",
             "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
-            "fraction_of_ceiling", "identical"]
+            "fraction_of_ceiling", "best_fraction", "identical"]
     return {"columns": cols, "rows": [{c: r.get(c) for c in cols} for r in rows], "notes": notes}
