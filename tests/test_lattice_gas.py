@@ -206,3 +206,15 @@ def test_preflight_refuses_overfull_links_and_warns_on_fast_flows():
                     lg.preflight(make(walls=0.0, force=0.05, flow="rest", amplitude=0.0, ny=32)))
     assert any("centre-line velocity" in n for n in notes), notes
     assert enforce(make(), lg.preflight(make())) == []
+
+
+def test_poiseuille_for_comparison_returns_profile_error_and_time():
+    """The LGA side of the cross-method (LGA vs LBM) Poiseuille figure."""
+    from validate.artifacts.lattice_gas import poiseuille_for_comparison
+
+    sc = make(nx=128, ny=32, d=0.3, walls=0.0, force=0.003, flow="rest", amplitude=0.0, steps=3000,
+              impl="bitsliced").override({"time.warmup": 1000, "time.ensemble": 2})
+    r = poiseuille_for_comparison(sc)
+    assert r["u"].shape == r["y"].shape == r["u_theory"].shape == (30,)
+    assert 0 < r["error"] < 0.1 and r["wall_s"] > 0 and np.all(np.isfinite(r["u_err"]))
+    assert abs(r["nu_fit"] / r["nu_theory"] - 1) < 0.25, (r["nu_fit"], r["nu_theory"])

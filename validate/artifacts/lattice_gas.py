@@ -119,7 +119,7 @@ def _density_sweep(scene, out, quick):
     ax.plot(dd, an.nu_fhp1(dd), "k-", label="FHP-I: 1/(12 d (1-d)^3) - 1/8")
     ax.plot(dd, an.nu_fhp2(dd), "k--", label="FHP-II: 1/(28 d (1-d)^3 (1-4d/7)) - 1/8")
     r = np.array(rows)
-    ax.errorbar(r[:, 0], r[:, 1], yerr=r[:, 2], fmt="o", label=f"{model.upper()} Poiseuille fit (1 sigma)")
+    ax.errorbar(r[:, 0], r[:, 1], yerr=r[:, 2], fmt="o", label=f"{ {'fhp1': 'FHP-I', 'fhp2': 'FHP-II'}[model]} Poiseuille fit (1 sigma)")
     ax.set_ylim(0, 2.5)
     ax.set_xlabel("d = rho / nbits")
     ax.set_ylabel("kinematic viscosity nu (lattice units)")
