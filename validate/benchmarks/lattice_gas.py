@@ -41,22 +41,26 @@ def bandwidth(threads, mib=256, repeats=5) -> float:
     a = np.ones(mib * 2 ** 20 // 8, np.uint64)
     b = np.empty_like(a)
     K["copy"](a, b)
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         K["copy"](a, b)
         times.append(time.perf_counter() - t0)
-    return 2 * a.nbytes / float(np.median(times))
+        cpu.append((time.process_time() - c0) / threads)
+    return 2 * a.nbytes / float(np.median(times)), 2 * a.nbytes / float(np.median(cpu))
 
 
-def _rate(engine, steps, repeats):
+def _rate(engine, steps, repeats, threads=1):
+    """(median wall s, min wall s, median CPU s / threads) of `steps` steps after a warm-up.
+    The CPU-time figure is what the wall time would be on otherwise idle cores."""
     engine.advance(0, 2)  # warm-up
-    times = []
+    times, cpu = [], []
     for r in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         engine.advance(2 + r * steps, steps)
         times.append(time.perf_counter() - t0)
-    return float(np.median(times)), float(np.min(times))
+        cpu.append((time.process_time() - c0) / threads)
+    return float(np.median(times)), float(np.min(times)), float(np.median(cpu))
 
 
 def measure(model, n, threads, quick):
@@ -68,9 +72,10 @@ def measure(model, n, threads, quick):
     rows = []
     lut = lg.LutEngine(sys_, cells.copy(), seed=7)
     lut_steps = 1 if n >= 4096 or quick else 3
-    med, best = _rate(lut, lut_steps, 1 if quick else 3)
+    med, best, cpu = _rate(lut, lut_steps, 1 if quick else 3)
     rows.append(dict(model=model, size=f"{n}^2", implementation="lut (numpy)", threads=1,
                      site_updates_per_s=sites * lut_steps / med, best_per_s=sites * lut_steps / best,
+                     cpu_per_s=sites * lut_steps / cpu,
                      bytes_per_site=None, fraction_of_ceiling=None, identical="reference"))
     ref = lg.LutEngine(sys_, cells.copy(), seed=7)
     ref.advance(0, 3)
@@ -81,9 +86,10 @@ def measure(model, n, threads, quick):
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
         eng = lg.BitEngine(sys_, cells.copy(), 7, th)
         steps = max(4, int((2e8 if quick else 2e9) / sites))
-        med, best = _rate(eng, steps, 3)
+        med, best, cpu = _rate(eng, steps, 3, th)
         rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
                          site_updates_per_s=sites * steps / med, best_per_s=sites * steps / best,
+                         cpu_per_s=sites * steps / cpu,
                          bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, identical=same))
     return rows
 
@@ -103,16 +109,22 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     for r in rows:
         if r["bytes_per_site"]:
             r["memory_GB_per_s"] = r["bytes_per_site"] * r["site_updates_per_s"] / 1e9
-            r["ceiling_GB_per_s"] = bw[r["threads"]] / 1e9
-            r["fraction_of_ceiling"] = r["bytes_per_site"] * r["site_updates_per_s"] / bw[r["threads"]]
-            r["best_fraction"] = r["bytes_per_site"] * r["best_per_s"] / bw[r["threads"]]
+            r["ceiling_GB_per_s"] = bw[r["threads"]][0] / 1e9
+            r["fraction_of_ceiling"] = r["bytes_per_site"] * r["site_updates_per_s"] / bw[r["threads"]][0]
+            r["best_fraction"] = r["bytes_per_site"] * r["best_per_s"] / bw[r["threads"]][0]
+            r["cpu_ceiling_GB_per_s"] = bw[r["threads"]][1] / 1e9
+            r["cpu_fraction"] = r["bytes_per_site"] * r["cpu_per_s"] / bw[r["threads"]][1]
     lut = {(r["model"], r["size"]): r["site_updates_per_s"] for r in rows if r["threads"] == 1
            and r["implementation"].startswith("lut")}
     for r in rows:
         r["speedup_vs_lut"] = r["site_updates_per_s"] / lut[(r["model"], r["size"])]
     import os
 
-    notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t] / 1e9:.2f} GB/s" for t in threads]
+    notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t][0] / 1e9:.2f} GB/s wall-clock, "
+             f"{bw[t][1] / 1e9:.2f} GB/s per CPU time / threads" for t in threads]
+    notes.append("cpu_* columns: rates from the process CPU time divided by the threads, i.e. the wall "
+                 "time the run would take on otherwise idle cores; on a shared machine they are the "
+                 "meaningful ones, fraction = bytes x rate / bandwidth measured the same way")
     notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
                  "end of the run (other processes share the cores: a load above the core count makes "
                  "the 2-thread rows and the bandwidth unreliable)")
@@ -121,6 +133,6 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     if quick:
         notes.append("quick mode: 1024^2 only, fewer steps")
     cols = ["model", "size", "implementation", "threads", "site_updates_per_s", "best_per_s",
-            "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
-            "fraction_of_ceiling", "best_fraction", "identical"]
+            "cpu_per_s", "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
+            "fraction_of_ceiling", "best_fraction", "cpu_ceiling_GB_per_s", "cpu_fraction", "identical"]
     return {"columns": cols, "rows": [{c: r.get(c) for c in cols} for r in rows], "notes": notes}
