@@ -7,8 +7,9 @@ boundaries; on the triangular lattice the column step depends on the source row'
 and applies the collision of reference.lattice_gas_rules written as boolean algebra:
 
   HPP:   pair = n0 n2 ~n1 ~n3 | n1 n3 ~n0 ~n2;  n_k ^= pair.
-  FHP-I: D_a = n_a n_a+3 ~(others) (head-on pair on axis a = 0, 1, 2),
-         T = n0 n2 n4 ~(n1|n3|n5) | n1 n3 n5 ~(n0|n2|n4) (triple),
+  FHP-I: D_a = n_a n_a+3 ~(o_a+1 | o_a+2), o_a = n_a | n_a+3 (head-on pair on axis a),
+         T = (n0^n3)(n1^n4)(n2^n5) ~((n0^n2) | (n2^n4)) (one particle per axis, alternating:
+         the triples {0, 2, 4} and {1, 3, 5}),
          n_k ^= T | D_a | r D_a-1 | ~r D_a+1   (a = k mod 3; r: chirality bit).
 Then bounce-back on solid sites, bulk forcing (3 -> 0) and the moving-wall drive (2 -> 1,
 4 -> 5) with Bernoulli bits from the same counter-based hash as the look-up-table engine, so

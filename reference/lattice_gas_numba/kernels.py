@@ -98,10 +98,13 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     else:
                         r = ~ODD
                     e0, e1, e2, e3, e4, e5 = ~n0, ~n1, ~n2, ~n3, ~n4, ~n5
-                    d0 = n0 & n3 & e1 & e2 & e4 & e5
-                    d1 = n1 & n4 & e0 & e2 & e3 & e5
-                    d2 = n2 & n5 & e0 & e1 & e3 & e4
-                    tr = (n0 & n2 & n4 & e1 & e3 & e5) | (n1 & n3 & n5 & e0 & e2 & e4)
+                    # axis a holds a head-on pair (a_a), one particle (x_a) or any (o_a)
+                    o0, o1, o2 = n0 | n3, n1 | n4, n2 | n5
+                    d0 = n0 & n3 & ~(o1 | o2)
+                    d1 = n1 & n4 & ~(o0 | o2)
+                    d2 = n2 & n5 & ~(o0 | o1)
+                    # triple: one particle per axis, alternating links (n0 = n2 = n4)
+                    tr = (n0 ^ n3) & (n1 ^ n4) & (n2 ^ n5) & ~((n0 ^ n2) | (n2 ^ n4))
                     nr = ~r
                     f0 = tr | d0 | (r & d2) | (nr & d1)
                     f1 = tr | d1 | (r & d0) | (nr & d2)
@@ -127,10 +130,11 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     c0, c1, c2, c3, c4, c5, c6 = n0, n1, n2, n3, n4, n5, n6
                 sw = solid[j, w]
                 fl = ~sw
-                c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
-                c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
-                c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
-                c6 = (c6 & fl) | (n6 & sw)
+                if sw != Z:
+                    c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
+                    c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
+                    c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
+                    c6 = (c6 & fl) | (n6 & sw)
                 if nf > 0:
                     m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
                     c3, c0 = c3 ^ m, c0 ^ m
@@ -185,8 +189,9 @@ def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                     c0, c1, c2, c3 = n0, n1, n2, n3
                 sw = solid[j, w]
                 fl = ~sw
-                c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
-                c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
+                if sw != Z:
+                    c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
+                    c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
                 if nf > 0:
                     m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
                     c2, c0 = c2 ^ m, c0 ^ m
