@@ -1,0 +1,185 @@
+"""DEM force laws as effect models (chapter 10.2.1 "Forces": "linear, nonlinear springs",
+"memoryless, bonds"), in the slots of LAMMPS GRANULAR (granular_model.h): normal contact,
+damping, tangential friction; plus gravity, plane walls and bonds.
+
+A contact c has: overlap delta (C,), m, unit normal n (C, 3) pointing from j to i, effective mass
+m* (C,) and radius R* (C,). The normal law gives the elastic force F_el (C,) (N) and energy;
+the damping law the dashpot prefactor eta (C,) (kg/s) so F_n = F_el - eta v_n (v_n = v_rel . n);
+friction the tangential force from a tangential spring with history (Cundall & Strack 1979).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import effects as fx
+from .schema import Field, nonnegative, positive
+
+M = "dem"
+
+
+# --- normal contact ------------------------------------------------------------------------
+
+@fx.term(M, "contact", "hooke", stage="normal", params={"k": positive("normal stiffness k, N/m")})
+def hooke(p, system):
+    """Linear spring F_el = k delta, energy k delta^2 / 2; tangent stiffness k (LAMMPS `hooke`)."""
+    k = p["k"]
+    return dict(force=lambda d, R, wall: k * d, energy=lambda d, R, wall: 0.5 * k * d * d,
+                stiffness=lambda d, R, wall: np.full_like(d, k), exponent=1.0,
+                lammps=lambda wall: f"hooke {k!r}")
+
+
+def hertz_kn(p, wall: bool) -> float:
+    """k_n = 4/3 E*, Pa: E* = E / (2 (1 - nu^2)) between two identical spheres; a rigid wall
+    gives E* = E / (1 - nu^2) (Johnson 1985, Contact Mechanics, eq. 4.22)."""
+    estar = p["E"] / ((1.0 if wall and p["wall"] == "rigid" else 2.0) * (1.0 - p["nu"] ** 2))
+    return 4.0 / 3.0 * estar
+
+
+@fx.term(M, "contact", "hertz", stage="normal",
+         params={"E": positive("Young's modulus E, Pa"),
+                 "nu": Field("float", doc="Poisson ratio", low=-1.0, high=0.5, high_inclusive=False),
+                 "wall": Field("str", "rigid", "wall material: rigid (E_wall -> inf) or the "
+                               "particles' material (LAMMPS hertz/material walls)",
+                               ("rigid", "same_material"))})
+def hertz(p, system):
+    """Hertz F_el = k_n sqrt(R*) delta^(3/2), k_n = 4/3 E*; energy 2/5 k_n sqrt(R*) delta^(5/2);
+    tangent stiffness 3/2 k_n sqrt(R* delta) (Johnson 1985 eq. 4.23; LAMMPS `hertz`)."""
+    kp, kw = hertz_kn(p, False), hertz_kn(p, True)
+    kn = lambda wall: np.where(wall, kw, kp)
+    return dict(force=lambda d, R, wall: kn(wall) * np.sqrt(R) * d * np.sqrt(d),
+                energy=lambda d, R, wall: 0.4 * kn(wall) * np.sqrt(R) * d * d * np.sqrt(d),
+                stiffness=lambda d, R, wall: 1.5 * kn(wall) * np.sqrt(R * d), exponent=1.5,
+                kn=kn, lammps=lambda wall: f"hertz {float(kn(wall))!r}")
+
+
+# --- normal damping ------------------------------------------------------------------------
+
+@fx.term(M, "damping", "viscous", stage="damping", needs=("contact",),
+         params={"eta": nonnegative("dashpot coefficient eta, kg/s")})
+def viscous(p, system):
+    """Dashpot F_d = -eta v_n; for Hooke zeta = eta / (2 sqrt(k m*)) and
+    e = exp(-pi zeta / sqrt(1 - zeta^2)) (LAMMPS `damping velocity`)."""
+    eta = p["eta"]
+    return dict(prefactor=lambda meff, fel, d: np.full_like(d, eta),
+                lammps=lambda eta_=eta: ("damping velocity", eta))
+
+
+def restitution_factor(e: float, exponent: float) -> float:
+    """Dimensionless beta with eta = beta sqrt(m* F_el / delta): Hooke 2 zeta exactly,
+    zeta = -ln e / sqrt(pi^2 + ln^2 e); Hertz sqrt(3/2) 2 sqrt(5/6) times that zeta
+    (Tsuji, Tanaka & Ishida 1992; LAMMPS `damping coeff_restitution`, within ~1e-4 for Hertz)."""
+    le = np.log(e)
+    z = -le / np.sqrt(np.pi ** 2 + le * le)
+    return 2.0 * z if exponent == 1.0 else np.sqrt(1.5) * 2.0 * np.sqrt(5.0 / 6.0) * z
+
+
+@fx.term(M, "damping", "restitution", stage="damping", needs=("contact",),
+         params={"e": Field("float", doc="coefficient of restitution", low=0.0, high=1.0)})
+def restitution(p, system):
+    """Dashpot set from a restitution coefficient: eta = beta sqrt(m* F_el / delta)."""
+    e = p["e"]
+    beta = restitution_factor(e, system.contact_exponent)
+    return dict(prefactor=lambda meff, fel, d: beta * np.sqrt(np.maximum(meff * fel / np.where(d > 0, d, 1), 0)),
+                lammps=lambda: ("damping coeff_restitution", e))
+
+
+# --- tangential friction -------------------------------------------------------------------
+
+@fx.term(M, "friction", "coulomb", stage="tangential", needs=("contact", "rotation"),
+         params={"mu": nonnegative("Coulomb friction coefficient mu"),
+                 "kt": positive("tangential spring stiffness k_t, N/m"),
+                 "gamma_ratio": nonnegative("tangential damping / normal damping prefactor", 0.0)})
+def coulomb(p, system):
+    """Tangential spring with history xi (C, 3), m: xi is rotated into the current tangent
+    plane (magnitude kept), advanced by dt v_t, F_t = -k_t xi - gamma v_t and capped at
+    mu |F_n| with xi reset to the cap (Cundall & Strack 1979; Luding 2008 eq. 17; LAMMPS
+    `tangential linear_history`)."""
+    mu, kt, gr, dt = p["mu"], p["kt"], p["gamma_ratio"], system.dt
+
+    def force(xi, n, vt, fn, eta):
+        r = np.einsum("cd,cd->c", xi, n)
+        mag = np.linalg.norm(xi, axis=1)
+        xi = xi - r[:, None] * n
+        prj = np.linalg.norm(xi, axis=1)
+        xi = xi * np.where(prj > 0, mag / np.where(prj > 0, prj, 1), 0.0)[:, None]
+        xi = xi + dt * vt
+        damp = (gr * eta)[:, None]
+        ft = -kt * xi - damp * vt
+        fmag = np.linalg.norm(ft, axis=1)
+        crit = mu * np.abs(fn)
+        slip = fmag > crit
+        if slip.any():
+            scale = (crit[slip] / fmag[slip])[:, None]
+            ft_s = ft[slip] * scale
+            xi[slip] = -(ft_s + damp[slip] * vt[slip]) / kt
+            ft[slip] = ft_s
+        return xi, ft
+
+    return dict(force=force, lammps=lambda: f"tangential linear_history {kt!r} {gr!r} {mu!r}")
+
+
+# --- body forces, walls, bonds -------------------------------------------------------------
+
+AXES = ("x", "y", "z")
+
+
+@fx.term(M, "gravity", "uniform", stage="body",
+         params={"g": positive("gravitational acceleration, m/s^2", 9.81),
+                 "axis": Field("str", "z", "axis gravity points along, in -axis direction", AXES)})
+def gravity(p, system):
+    """F = -m g e_axis; potential m g x_axis."""
+    a, g = AXES.index(p["axis"]), p["g"]
+    F = np.zeros((system.n, 3))
+    F[:, a] = -system.m * g
+    return dict(force=lambda x, v: F, energy=lambda x: float((system.m * g * x[:, a]).sum()),
+                vector=tuple(-g if b == a else 0.0 for b in range(3)))
+
+
+WALL = {"axis": Field("str", doc="axis normal to the plane", choices=AXES),
+        "position": Field("float", doc="plane coordinate, m"),
+        "side": Field("str", "lo", "lo: particles live above the plane; hi: below", ("lo", "hi"))}
+
+
+@fx.term(M, "wall", "plane", stage="wall", needs=("contact",),
+         params={"planes": Field("tables", doc="[{axis, position, side}]: rigid plane walls")})
+def planes(p, system):
+    """Rigid axis-aligned planes: overlap delta = R - s (x_axis - position), s = +1 for a lo
+    wall; contact normal s e_axis; the contact laws apply with m* = m, R* = R (LAMMPS
+    fix wall/gran ... xplane/yplane/zplane)."""
+    from .scene import thaw
+    from .schema import check_table
+    walls = [check_table(thaw(w), WALL, system.path, f"effects.wall.planes.{i}") for i, w in enumerate(p["planes"])]
+    axis = np.array([AXES.index(w["axis"]) for w in walls])
+    pos = np.array([w["position"] for w in walls], float)
+    sign = np.array([1.0 if w["side"] == "lo" else -1.0 for w in walls])
+    return dict(axis=axis, position=pos, sign=sign, walls=walls)
+
+
+@fx.term(M, "bond", "linear", stage="bond",
+         params={"k": positive("bond stiffness k, N/m"),
+                 "range": Field("float", 1.000001, "bond pairs with |x_i - x_j| < range (R_i + R_j) "
+                                "at t = 0", low=0.0),
+                 "break_stretch": Field("float", None, "a bond breaks for good when "
+                                        "(r - r0)/r0 exceeds this strain; omitted: never", low=0.0)})
+def bond(p, system):
+    """Linear springs between particle pairs bonded at t = 0: F = k (r - r0) along the bond,
+    energy k (r - r0)^2 / 2; optionally breaking by stretch (a bonded lattice, 10.2.4)."""
+    from .neighbors import pairs_within
+    x0, R = system.x0, system.R
+    pr = pairs_within(x0, p["range"] * 2 * R.max(), system.lo, system.hi, system.periodic,
+                      radii=p["range"] * R, skin=0.0)
+    i, j = pr[:, 0], pr[:, 1]
+    r0 = np.linalg.norm(system.image(x0[i] - x0[j]), axis=1)
+    alive = np.ones(len(i), bool)
+    k, smax = p["k"], p["break_stretch"]
+
+    def force(x):
+        dx = system.image(x[i] - x[j])
+        r = np.linalg.norm(dx, axis=1)
+        if smax is not None:
+            alive[(r - r0) / r0 > smax] = False
+        f = np.where(alive, -k * (r - r0) / r, 0.0)[:, None] * dx  # on i
+        e = 0.5 * k * float(np.sum(np.where(alive, (r - r0) ** 2, 0.0)))
+        return i, j, f, e
+
+    return dict(force=force, pairs=pr, alive=alive)

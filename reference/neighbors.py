@@ -1,0 +1,136 @@
+"""Neighbour search the chapter's way (section 10.2.5, "O(N^2) particle interactions, O(N) sort").
+
+1. a bin index per particle: the lexicographic index of the cubic bin holding it;
+2. a counting sort of the particles into the bins (one pass to count, one to scatter);
+3. a cumulative sum of the counts gives each bin's start pointer;
+4. each particle meets only the particles of its own and the 26 adjacent bins.
+
+Bins have side >= the cutoff, so no pair closer than the cutoff is missed; every step is O(N)
+at fixed density. Boxes are periodic or open per dimension; periodic distances use the minimum
+image (the cutoff must stay below half of every periodic box length).
+
+Arrays: x (N, d) positions, m; box_lo, box_hi (d,); periodic (d,) bools; pairs (P, 2) with i < j.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+try:
+    import numba
+
+    @numba.njit(cache=True)
+    def _scatter(cell, start, n):
+        """Counting-sort scatter: order[ptr[cell[i]]++] = i, in particle order (stable)."""
+        ptr = start.copy()
+        order = np.empty(n, np.int64)
+        for i in range(n):
+            c = cell[i]
+            order[ptr[c]] = i
+            ptr[c] += 1
+        return order
+except ImportError:  # pragma: no cover - numba is a dependency; the stable sort is equivalent
+    def _scatter(cell, start, n):
+        return np.argsort(cell, kind="stable")
+
+
+class Bins:
+    """The binned particle index: `order` (N,) particle ids sorted by bin, `start` (nbins+1,)
+    pointers (bin b holds order[start[b]:start[b+1]]), `cell` (N,) bin of each particle,
+    `shape` (d,) bins per dimension."""
+
+    def __init__(self, x, cutoff, box_lo, box_hi, periodic):
+        x = np.asarray(x, float)
+        self.n, self.d = x.shape
+        self.lo, self.hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
+        self.periodic = np.asarray(periodic, bool)
+        length = self.hi - self.lo
+        # open dimensions: bins span the particles actually present
+        lo = np.where(self.periodic, self.lo, x.min(0) if self.n else self.lo)
+        span = np.where(self.periodic, length, (x.max(0) - lo) if self.n else length)
+        self.shape = np.maximum(1, np.floor(span / cutoff).astype(np.int64))
+        self.shape = np.where(self.periodic | (span > 0), self.shape, 1)
+        self.size = np.where(span > 0, span / self.shape, 1.0)
+        self.origin = lo
+        ijk = np.floor((x - lo) / self.size).astype(np.int64)
+        ijk = np.where(self.periodic, ijk % self.shape, np.clip(ijk, 0, self.shape - 1))
+        self.ijk = ijk
+        self.cell = self.linear(ijk)
+        nb = int(np.prod(self.shape))
+        counts = np.bincount(self.cell, minlength=nb)
+        self.start = np.zeros(nb + 1, np.int64)
+        np.cumsum(counts, out=self.start[1:])  # cumulative sum -> bin pointers
+        self.order = _scatter(self.cell, self.start[:-1], self.n)
+
+    def linear(self, ijk):
+        """Lexicographic bin index (..., d) -> (...): ((i * ny) + j) * nz + k."""
+        out = np.zeros(ijk.shape[:-1], np.int64)
+        for a in range(self.d):
+            out = out * self.shape[a] + ijk[..., a]
+        return out
+
+
+def minimum_image(dx, length, periodic):
+    """Displacements (P, d) folded into [-L/2, L/2] along periodic dimensions."""
+    return np.where(periodic, dx - length * np.round(dx / length), dx)
+
+
+def candidate_pairs(bins: Bins):
+    """All (i, j), i < j, of particles in the same or adjacent bins: (P, 2) int64."""
+    d, shape = bins.d, bins.shape
+    offsets = np.array(list(itertools.product((-1, 0, 1), repeat=d)), np.int64)
+    si, sj = [], []
+    ids = np.arange(bins.n)
+    for off in offsets:
+        nbr = bins.ijk + off
+        ok = np.ones(bins.n, bool)
+        wrapped = np.where(bins.periodic, nbr % shape, nbr)
+        ok &= np.all(bins.periodic | ((nbr >= 0) & (nbr < shape)), axis=1)
+        # periodic dimensions with < 3 bins: offsets alias the same bin; keep one of them
+        alias = bins.periodic & (shape < 3) & (off != 0)
+        if np.any(alias & ((off == 1) | (shape == 1))):
+            continue
+        b = bins.linear(np.where(ok[:, None], wrapped, 0))
+        cnt = np.where(ok, bins.start[b + 1] - bins.start[b], 0)
+        total = int(cnt.sum())
+        if total == 0:
+            continue
+        i = np.repeat(ids, cnt)
+        first = np.repeat(bins.start[b] - np.concatenate(([0], np.cumsum(cnt)[:-1])), cnt)
+        j = bins.order[first + np.arange(total)]
+        keep = i < j
+        si.append(i[keep])
+        sj.append(j[keep])
+    if not si:
+        return np.empty((0, 2), np.int64)
+    return np.stack([np.concatenate(si), np.concatenate(sj)], axis=1)
+
+
+def pairs_within(x, cutoff, box_lo, box_hi, periodic, radii=None, skin=0.0):
+    """Pairs (P, 2), i < j, sorted lexicographically, with |x_i - x_j| < cutoff_ij.
+
+    cutoff_ij = cutoff when radii is None, else r_i + r_j + skin (cutoff must then be >= the
+    largest r_i + r_j + skin). O(N) at fixed density: binning, counting sort, cumulative sum.
+    """
+    x = np.asarray(x, float)
+    if len(x) < 2:
+        return np.empty((0, 2), np.int64)
+    bins = Bins(x, cutoff, box_lo, box_hi, periodic)
+    p = candidate_pairs(bins)
+    length = bins.hi - bins.lo
+    dx = minimum_image(x[p[:, 0]] - x[p[:, 1]], length, bins.periodic)
+    r2 = np.einsum("pd,pd->p", dx, dx)
+    cut = cutoff if radii is None else radii[p[:, 0]] + radii[p[:, 1]] + skin
+    p = p[r2 < cut * cut]
+    return p[np.lexsort((p[:, 1], p[:, 0]))]
+
+
+def pairs_all(x, cutoff, box_lo, box_hi, periodic):
+    """The O(N^2) reference search: every pair (i < j) tested, (P, 2) sorted."""
+    x = np.asarray(x, float)
+    i, j = np.triu_indices(len(x), 1)
+    dx = minimum_image(x[i] - x[j], np.asarray(box_hi, float) - np.asarray(box_lo, float),
+                       np.asarray(periodic, bool))
+    keep = np.einsum("pd,pd->p", dx, dx) < cutoff * cutoff
+    return np.stack([i[keep], j[keep]], axis=1).astype(np.int64)

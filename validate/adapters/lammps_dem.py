@@ -1,0 +1,191 @@
+"""Translate a `dem` scene into a LAMMPS GRANULAR input and run it (LAMMPS-NOTES.md).
+
+pair_style granular (hooke / hertz; damping velocity / coeff_restitution / none; tangential
+linear_history or linear_nohistory 0 0), fix wall/gran granular for plane walls, fix gravity,
+fix nve/sphere (velocity Verlet; damping sees the half-step velocity, like the reference).
+Particles go in through a data file (read_data): `create_atoms random` is slow.
+The input (+ data file) is saved under reports/lammps/ and named in traj.meta["notes"], with
+a dump so that `lmp -in <file>` alone reruns it. Serial runs use the library in a child
+process (lammps_core.run_script); `--np N` (PARTIVAL_LAMMPS_NP) runs the shipped `lmp`
+under mpiexec with N ranks and reads the dump.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from reference.dem import System
+from reference.dem_laws import hertz_kn
+from reference.trajectory import Trajectory
+from ..cases import ROOT
+from ..results import atomic_write
+from .child import EngineError
+from .lammps_core import NAN_GUARD, ranks, run_script
+
+OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
+SUPPORTED = {"contact", "damping", "friction", "gravity", "wall"}
+
+
+def supports(scene):
+    """None, or why LAMMPS cannot run this scene as written."""
+    extra = sorted(set(scene.effects) - SUPPORTED)
+    if extra:
+        return (f"effects {extra} have no translation (bonds need atom_style bond and "
+                "bond_style harmonic with a break criterion the reference does not share)")
+    if scene.time["integrator"] != "velocity_verlet":
+        return f"fix nve/sphere is velocity Verlet; the scene asks for {scene.time['integrator']}"
+    n = max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
+    if n % scene.time["sample_every"]:
+        return "t_end/dt is not a multiple of time.sample_every (LAMMPS samples every N steps)"
+    return None
+
+
+def _normal(scene, wall: bool) -> str:
+    c = scene.effects["contact"]
+    if c.model == "hooke":
+        law = f"hooke {c.params['k']!r}"
+    else:
+        law = f"hertz {hertz_kn(c.params, wall)!r}"
+    d = scene.effects.get("damping")
+    if d is None:
+        damp = "0.0 damping velocity"  # LAMMPS requires a damping model: a zero dashpot
+    elif d.model == "viscous":
+        damp = f"{d.params['eta']!r} damping velocity"
+    else:
+        damp = f"{d.params['e']!r} damping coeff_restitution"
+    f = scene.effects.get("friction")
+    tang = ("tangential linear_nohistory 0.0 0.0" if f is None else
+            f"tangential linear_history {f.params['kt']!r} {f.params['gamma_ratio']!r} {f.params['mu']!r}")
+    return f"{law} {damp} {tang}"
+
+
+def data_file(s: System) -> str:
+    """A LAMMPS data file (atom_style sphere: id type diameter density x y z) with velocities."""
+    rho = s.m / (4.0 / 3.0 * np.pi * s.R ** 3)
+    head = [f"partival dem: {s.n} spheres", "", f"{s.n} atoms", "1 atom types", ""]
+    f = lambda v: repr(float(v))
+    head += [f"{f(s.lo[a])} {f(s.hi[a])} {c}lo {c}hi" for a, c in enumerate("xyz")]
+    atoms = [f"{k + 1} 1 {f(2 * s.R[k])} {f(rho[k])} {f(s.x0[k, 0])} {f(s.x0[k, 1])} {f(s.x0[k, 2])}"
+             for k in range(s.n)]
+    vel = [f"{k + 1} {f(s.v0[k, 0])} {f(s.v0[k, 1])} {f(s.v0[k, 2])} 0.0 0.0 0.0" for k in range(s.n)]
+    return "\n".join(head + ["", "Atoms # sphere", ""] + atoms + ["", "Velocities", ""] + vel) + "\n"
+
+
+def script(scene, s: System, data: str) -> list[str]:
+    """The LAMMPS commands up to (not including) the run."""
+    bnd = " ".join("p" if p else "s" for p in s.periodic)
+    skin = float(scene.time["skin"] * s.R.max())
+    lines = ["units si", "atom_style sphere", "atom_modify map array", f"boundary {bnd}",
+             "newton off", "comm_modify vel yes", f"read_data {data}"]
+    if "contact" in scene.effects:
+        lines += [f"pair_style granular", f"pair_coeff * * {_normal(scene, False)}"]
+    else:
+        lines += [f"pair_style zero {float(2 * s.R.max())!r}", "pair_coeff * *"]
+    lines += [f"neighbor {skin!r} bin", "neigh_modify delay 0 every 1 check yes", "fix integrate all nve/sphere"]
+    if "wall" in scene.effects:
+        law = _normal(scene, True)
+        for k, w in enumerate(scene.effects["wall"].params["planes"]):
+            lo, hi = (repr(float(w["position"])), "NULL") if w.get("side", "lo") == "lo" else ("NULL", repr(float(w["position"])))
+            lines.append(f"fix wall{k} all wall/gran granular {law} {w['axis']}plane {lo} {hi}")
+    if "gravity" in scene.effects:
+        g = scene.effects["gravity"].params
+        vec = " ".join("-1" if a == g["axis"] else "0" for a in "xyz")
+        lines.append(f"fix gravity all gravity {g['g']!r} vector {vec}")
+    lines += [f"timestep {scene.time['dt']!r}", "thermo_modify lost error"] + NAN_GUARD
+    return lines
+
+
+def _save(scene, s):
+    key = hashlib.sha1(json.dumps(_plain(scene.raw), sort_keys=True, default=str).encode()).hexdigest()[:8]
+    stem = OUT / f"{scene.id}-{key}"
+    data = stem.parent / (stem.name + ".data")
+    atomic_write(data, data_file(s))
+    return stem, data
+
+
+def _plain(d):
+    from reference.scene import thaw
+    return thaw(d)
+
+
+def run(scene) -> Trajectory:
+    t0 = time.perf_counter()
+    s = System(scene)
+    stem, data = _save(scene, s)
+    tm = scene.time
+    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    every = tm["sample_every"]
+    setup = script(scene, s, data.name)
+    dump = stem.parent / (stem.name + ".dump")
+    saved = setup + [f"dump out all custom {every} {dump.name} id x y z vx vy vz fx fy fz omegax omegay omegaz",
+                     "dump_modify out sort id format float %.17g", f"run {n_steps}"]
+    inp = stem.parent / (stem.name + ".in")
+    atomic_write(inp, "# partival: generated from " + str(scene.path) + "\n# rerun: lmp -in "
+                 + inp.name + " (in this folder)\n" + "\n".join(saved) + "\n")
+    np_ = ranks()
+    t1 = time.perf_counter()
+    if np_ == 1:
+        here = [line.replace(f"read_data {data.name}", f"read_data {data}") for line in setup]
+        out = run_script(here, n_steps // every, every,
+                         {"x": ("x", 3), "v": ("v", 3), "f": ("f", 3), "omega": ("omega", 3)})
+    else:
+        out = _mpi(inp, np_, dump, s.n)
+    run_s = time.perf_counter() - t1
+    f = out["f"].copy()
+    if "gravity" in scene.effects:  # report contact forces, as the reference does
+        g = scene.effects["gravity"].params
+        f[..., "xyz".index(g["axis"])] += s.m * g["g"]
+    t = np.arange(out["x"].shape[0]) * every * tm["dt"]
+    e = 0.5 * np.sum(s.m[:, None] * out["v"] ** 2, axis=(1, 2)) + 0.5 * np.sum(
+        0.4 * (s.m * s.R ** 2)[:, None] * out["omega"] ** 2, axis=(1, 2))
+    fields = {"f": f, "radius": s.R, "mass": s.m}
+    if "friction" in scene.effects:
+        fields["omega"] = out["omega"]
+    return Trajectory(t, out["x"], out["v"], e, fields=fields,
+                      meta=dict(engine="lammps", steps=n_steps, dt=tm["dt"], ranks=np_,
+                                setup_s=t1 - t0, run_s=run_s, input=str(inp), particles=s.n,
+                                notes=[f"LAMMPS input: {inp}" + (f" ({np_} MPI ranks)" if np_ > 1 else ""),
+                                       "energy: kinetic only (LAMMPS does not report the contact energy here)"]
+                                + ([] if "damping" in scene.effects or "contact" not in scene.effects else
+                                   ["no damping declared: translated as damping velocity 0 (LAMMPS needs a damping model)"])))
+
+
+def _mpi(inp: Path, np_: int, dump: Path, n: int) -> dict:
+    """Run the saved input with the shipped lmp under mpiexec; parse the dump."""
+    import lammps
+    lmp = Path(lammps.__file__).parent / "lmp"
+    mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
+    env = dict(os.environ, LD_LIBRARY_PATH=os.pathsep.join(
+        [str(Path(sys.prefix) / "lib"), os.environ.get("LD_LIBRARY_PATH", "")]))
+    if dump.exists():
+        dump.unlink()
+    proc = subprocess.run([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
+                           "-screen", "none", "-nocite"], cwd=inp.parent, env=env,
+                          capture_output=True, text=True)
+    if proc.returncode != 0 or not dump.exists():
+        tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
+        raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")
+    return parse_dump(dump, n)
+
+
+def parse_dump(path: Path, n: int) -> dict:
+    """A `dump custom ... id x y z vx vy vz fx fy fz omegax omegay omegaz` file, sorted by id
+    -> {x, v, f, omega: (S, n, 3)}."""
+    lines = path.read_text().splitlines()
+    frames, k = [], 0
+    while k < len(lines):
+        if lines[k].startswith("ITEM: ATOMS"):
+            frames.append(np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2))
+            k += 1 + n
+        else:
+            k += 1
+    a = np.stack(frames)
+    a = np.take_along_axis(a, np.argsort(a[..., 0], axis=1)[..., None], axis=1)
+    return {"x": a[..., 1:4], "v": a[..., 4:7], "f": a[..., 7:10], "omega": a[..., 10:13]}

@@ -1,0 +1,155 @@
+"""Observables of the `dem` method: impact (restitution, contact time, peak force and overlap,
+agreement with LAMMPS), pouring (packing fraction, rest), stability (overlap / radius)."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import observable
+from ..analytic import dem as ref
+
+M = "dem"
+
+
+def overlap_series(traj, scene):
+    """(delta (S,), normal n (3,)) of the scene's binary impact, from the positions."""
+    R = traj.fields["radius"]
+    if traj.x.shape[1] == 1:
+        w = scene.effects["wall"].params["planes"][0]
+        a, sg = "xyz".index(w["axis"]), (1.0 if w.get("side", "lo") == "lo" else -1.0)
+        n = np.zeros(3)
+        n[a] = sg
+        return R[0] - sg * (traj.x[:, 0, a] - w["position"]), n
+    dx = traj.x[:, 0] - traj.x[:, 1]
+    return R[0] + R[1] - np.linalg.norm(dx, axis=1), dx[0] / np.linalg.norm(dx[0])
+
+
+def _normal_speed(traj, k, n):
+    v = traj.v[k, 0] - (traj.v[k, 1] if traj.v.shape[1] > 1 else 0.0)
+    return float(v @ n)
+
+
+def _crossings(t, d):
+    """Start and end of the first contact (delta > 0), linearly interpolated between samples."""
+    inside = np.nonzero(d > 0)[0]
+    if len(inside) == 0:
+        raise ValueError("the spheres never touch")
+    k1 = inside[0]
+    out = np.nonzero(d[k1:] <= 0)[0]
+    if len(out) == 0:
+        raise ValueError("the contact has not ended by t_end")
+    k2 = k1 + out[0]
+    cross = lambda a, b: t[a] + (t[b] - t[a]) * (-d[a]) / (d[b] - d[a])
+    return (cross(k1 - 1, k1) if k1 > 0 else t[0]), cross(k2 - 1, k2)
+
+
+@observable("contact_time", method=M)
+def contact_time(traj, scene) -> float:
+    """Duration of the first contact, s (zero crossings of the overlap, interpolated)."""
+    a, b = _crossings(traj.t, overlap_series(traj, scene)[0])
+    return float(b - a)
+
+
+@observable("contact_time_error", method=M)
+def contact_time_error(traj, scene) -> float:
+    """|t_c - t_c,analytic| / t_c,analytic."""
+    tc = ref.contact_time(scene)
+    return abs(contact_time(traj, scene) - tc) / tc
+
+
+@observable("restitution", method=M)
+def restitution(traj, scene) -> float:
+    """e = -v_n(after) / v_n(before): relative normal speeds at the last and first sample."""
+    d, n = overlap_series(traj, scene)
+    if d[-1] > 0:
+        raise ValueError("the contact has not ended by t_end")
+    return -_normal_speed(traj, -1, n) / _normal_speed(traj, 0, n)
+
+
+@observable("restitution_error", method=M)
+def restitution_error(traj, scene) -> float:
+    """|e - e_analytic| / e_analytic."""
+    e = ref.restitution(scene)
+    return abs(restitution(traj, scene) - e) / e
+
+
+def _contact_force(traj):
+    return np.linalg.norm(traj.fields["f"][:, 0], axis=1)
+
+
+@observable("peak_force", method=M)
+def peak_force(traj, scene) -> float:
+    """Largest contact force on particle 0 over the samples, N."""
+    return float(_contact_force(traj).max())
+
+
+@observable("peak_force_error", method=M)
+def peak_force_error(traj, scene) -> float:
+    """|F_max - F_max,Hertz| / F_max,Hertz."""
+    f = ref.peak_force(scene)
+    return abs(peak_force(traj, scene) - f) / f
+
+
+@observable("peak_overlap", method=M)
+def peak_overlap(traj, scene) -> float:
+    """Largest overlap of the impact, m."""
+    return float(overlap_series(traj, scene)[0].max())
+
+
+@observable("max_overlap_ratio", method=M)
+def max_overlap_ratio(traj, scene) -> float:
+    """Largest overlap over the run divided by the smallest radius (pairs and walls)."""
+    from reference.dem import System
+    from reference.neighbors import pairs_within
+    s, R = System(scene), traj.fields["radius"]
+    worst = 0.0
+    for x in traj.x:
+        p = pairs_within(x, 2 * R.max(), s.lo, s.hi, s.periodic, radii=R)
+        if len(p):
+            r = np.linalg.norm(s.image(x[p[:, 0]] - x[p[:, 1]]), axis=1)
+            worst = max(worst, float(np.max(R[p[:, 0]] + R[p[:, 1]] - r)))
+        for w in (scene.effects["wall"].params["planes"] if "wall" in scene.effects else ()):
+            a, sg = "xyz".index(w["axis"]), (1.0 if w.get("side", "lo") == "lo" else -1.0)
+            worst = max(worst, float(np.max(R - sg * (x[:, a] - w["position"]))))
+    return worst / float(R.min())
+
+
+@observable("lammps_trajectory_difference", method=M)
+def lammps_trajectory_difference(traj, scene) -> float:
+    """max_t,i |x_i(t) - x_i,LAMMPS(t)| / (peak overlap): runs the LAMMPS engine on the same
+    scene (only meaningful on a trajectory of another engine)."""
+    from ..adapters import get
+    other = get("lammps").run(scene)
+    return float(np.max(np.abs(traj.x - other.x)) / peak_overlap(traj, scene))
+
+
+def packing(x, R, lo, hi, axis=2):
+    """Solid volume fraction of spheres (centres x (N,3), radii R (N,)) in the slab
+    lo < x_axis < hi, exact: the volume of each sphere between the planes over the slab volume
+    per unit cross-section area (the caller divides by the area)."""
+    z = x[:, axis]
+    a = np.clip(lo - z, -R, R)
+    b = np.clip(hi - z, -R, R)
+    vol = np.pi * ((R * R * b - b ** 3 / 3) - (R * R * a - a ** 3 / 3))
+    return float(vol.sum())
+
+
+@observable("packing_fraction", method=M)
+def packing_fraction(traj, scene) -> float:
+    """Solid fraction of the settled bed in the slab from 2 diameters above the floor to
+    2 diameters below the bed's top (highest centre), at the last sample."""
+    from reference.dem import System
+    s, R = System(scene), traj.fields["radius"]
+    x = traj.x[-1]
+    d = 2 * R.max()
+    lo, hi = s.lo[2] + 2 * d, float(x[:, 2].max()) - 2 * d
+    if hi <= lo:
+        raise ValueError("the bed is too shallow for a packing-fraction slab")
+    area = s.length[0] * s.length[1]
+    return packing(x, R, lo, hi) / (area * (hi - lo))
+
+
+@observable("kinetic_energy_ratio", method=M)
+def kinetic_energy_ratio(traj, scene) -> float:
+    """Translational kinetic energy at the end over its largest sampled value (rest: -> 0)."""
+    ke = 0.5 * np.sum(traj.fields["mass"][None, :, None] * traj.v ** 2, axis=(1, 2))
+    return float(ke[-1] / ke.max())
