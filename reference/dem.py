@@ -372,7 +372,13 @@ def preflight(scene) -> list[Limit]:
         return [Limit("time.dt", dt, np.inf, refuse=False,
                       reason=f"{name} (eq. {EQUATION[name]}) is unstable on an undamped contact at every dt")]
     bound = STABLE_H_OMEGA[name] / w
-    return [Limit("time.dt", dt, bound,
+    out = []
+    steps = np.pi / (w * dt)  # steps per (undamped) contact half-period
+    if steps < 30:
+        out.append(Limit("time.dt", dt, np.inf, refuse=False,
+                         reason=f"a contact is resolved by only {steps:.3g} steps (pi/(w_c dt) < 30): "
+                         "stable below the limit, but restitution and contact time are inaccurate"))
+    return out + [Limit("time.dt", dt, bound,
                   f"{name} (eq. {EQUATION[name]}) needs dt < {STABLE_H_OMEGA[name]:g}/w_c, contact "
                   f"w_c = sqrt(k_t/m*) = {w:.6g} rad/s (tangent stiffness k_t = {k:.6g} N/m at the "
                   f"expected overlap {delta:.3g} m, m* = {meff:.3g} kg)")]

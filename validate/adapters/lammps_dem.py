@@ -145,6 +145,9 @@ def run(scene) -> Trajectory:
     t = np.arange(out["x"].shape[0]) * every * tm["dt"]
     e = 0.5 * np.sum(s.m[:, None] * out["v"] ** 2, axis=(1, 2)) + 0.5 * np.sum(
         0.4 * (s.m * s.R ** 2)[:, None] * out["omega"] ** 2, axis=(1, 2))
+    if "gravity" in scene.effects:
+        g = scene.effects["gravity"].params
+        e = e + g["g"] * np.sum(s.m * (out["x"][..., "xyz".index(g["axis"])] - s.lo["xyz".index(g["axis"])]), axis=1)
     fields = {"f": f, "radius": s.R, "mass": s.m}
     if "friction" in scene.effects:
         fields["omega"] = out["omega"]
@@ -152,7 +155,7 @@ def run(scene) -> Trajectory:
                       meta=dict(engine="lammps", steps=n_steps, dt=tm["dt"], ranks=np_,
                                 setup_s=t1 - t0, run_s=run_s, input=str(inp), particles=s.n,
                                 notes=[f"LAMMPS input: {inp}" + (f" ({np_} MPI ranks)" if np_ > 1 else ""),
-                                       "energy: kinetic only (LAMMPS does not report the contact energy here)"]
+                                       "energy: kinetic + gravitational (the contact energy is not gathered from LAMMPS)"]
                                 + ([] if "damping" in scene.effects or "contact" not in scene.effects else
                                    ["no damping declared: translated as damping velocity 0 (LAMMPS needs a damping model)"])))
 
