@@ -52,6 +52,9 @@ METHOD = fx.method(
             "sample_every": Field("int", 1, "steps between samples", low=0),
             "skin": nonnegative("Verlet-list skin / max radius", 0.3),
             "blowup": Field("float", 1e6, "divergence when E exceeds blowup * max(E0, scale)", low=1.0),
+            "kernel": Field("str", "numba", "contact loop: numba (compiled, reference/dem_kernel.py) "
+                            "or numpy (the array statement of the laws); equal to round-off",
+                            ("numba", "numpy")),
         },
     },
 )
@@ -162,14 +165,62 @@ class Model:
         self.pairs, self.x_built = np.empty((0, 2), np.int64), None
         self.keys, self.hist = np.empty(0, np.int64), np.empty((0, 3))
         self.elastic, self.fcontact, self.rebuilds = 0.0, np.zeros((s.n, 3)), 0
+        self.kernel = scene.time["kernel"]
+        if self.kernel == "numba" and "contact" in self.by:
+            self._setup_kernel()
         self.invm = np.concatenate([np.repeat(1 / s.m[:, None], 3, 1), np.repeat(1 / s.I[:, None], 3, 1)], 1)
 
     def neighbours(self, x):
         s = self.sys
-        if self.x_built is None or np.max(np.abs(s.image(x - self.x_built))) > 0.5 * self.skin:
+        if self.x_built is None or self._moved(x) > 0.5 * self.skin:
             self.pairs = pairs_within(x, self.cut, s.lo, s.hi, s.periodic, radii=s.R, skin=self.skin)
             self.x_built, self.rebuilds = x.copy(), self.rebuilds + 1
         return self.pairs
+
+    def _moved(self, x):
+        if self.kernel == "numba":
+            from .dem_kernel import max_displacement
+            return max_displacement(x, self.x_built, self.sys.length, self.sys.periodic)
+        return float(np.max(np.abs(self.sys.image(x - self.x_built))))
+
+    def _setup_kernel(self):
+        """Law codes and parameters of the compiled loop (reference/dem_kernel.py)."""
+        c, d, f = self.by["contact"], self.by.get("damping"), self.by.get("friction")
+        if c.spec.model == "hooke":
+            ncode, kp, kw = 0, c.params["k"], c.params["k"]
+        else:
+            ncode, kp, kw = 1, float(c.kn(False)), float(c.kn(True))
+        if d is None:
+            dcode, dval = 0, 0.0
+        elif d.spec.model == "viscous":
+            dcode, dval = 1, d.params["eta"]
+        else:
+            from .dem_laws import restitution_factor
+            dcode, dval = 2, float(restitution_factor(d.params["e"], self.sys.contact_exponent))
+        fr = (f is not None, f.params["kt"] if f else 1.0, f.params["gamma_ratio"] if f else 0.0,
+              f.params["mu"] if f else 0.0)
+        self.kargs = dict(ncode=ncode, dcode=dcode, dval=dval, fric=fr[0], kt=fr[1], gr=fr[2], mu=fr[3])
+        self.kn_pair, self.kn_wall = kp, kw
+        nw = len(self.by["wall"].axis) if "wall" in self.by else 0
+        self.whist = np.zeros((self.sys.n, nw, 3))
+        self.phist = np.zeros((0, 3))
+
+    def _kernel_forces(self, x, v, w, F, T):
+        from . import dem_kernel as K
+        s, a = self.sys, self.kargs
+        if s.n > 1:
+            old = self.pairs
+            p = self.neighbours(x)
+            if p is not old:
+                self.phist = K.remap_history(old, self.phist, p, s.n) if a["fric"] else np.zeros((len(p), 3))
+            self.elastic += K.pair_forces(x, v, w, s.R, s.m, p, self.phist, s.length, s.periodic,
+                                          self.kn_pair, a["ncode"], a["dcode"], a["dval"], a["fric"],
+                                          a["kt"], a["gr"], a["mu"], s.dt, F, T)
+        if "wall" in self.by:
+            wl = self.by["wall"]
+            self.elastic += K.wall_forces(x, v, w, s.R, s.m, wl.axis, wl.position, wl.sign, self.whist,
+                                          self.kn_wall, a["ncode"], a["dcode"], a["dval"], a["fric"],
+                                          a["kt"], a["gr"], a["mu"], s.dt, F, T)
 
     def contacts(self, x):
         """Pair and wall contacts: i, j (j = -1 - wall index for walls), delta, n, m*, R*."""
@@ -203,7 +254,7 @@ class Model:
         F, T = np.zeros((s.n, 3)), np.zeros((s.n, 3))
         self.elastic = 0.0
         if "contact" in self.by:
-            self._contact_forces(x, v, w, F, T)
+            (self._kernel_forces if self.kernel == "numba" else self._contact_forces)(x, v, w, F, T)
         self.fcontact = F.copy()
         if "gravity" in self.by:
             F += self.by["gravity"].force(x, v)

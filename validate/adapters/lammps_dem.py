@@ -133,6 +133,7 @@ def run(scene) -> Trajectory:
     t1 = time.perf_counter()
     if np_ == 1:
         here = [line.replace(f"read_data {data.name}", f"read_data {data}") for line in setup]
+        here.append("run 0 post no")  # forces at t = 0 for the first sample (setup leaves history alone)
         out = run_script(here, n_steps // every, every,
                          {"x": ("x", 3), "v": ("v", 3), "f": ("f", 3), "omega": ("omega", 3)})
     else:
