@@ -290,7 +290,7 @@ class Model:
             self.keys, self.hist = keys, xi
             f = f + ft
             tq = -np.cross(n, ft)
-            di, dj = s.R[i] - 0.5 * d, np.where(wall, 0.0, s.R[jj] - 0.5 * d)
+            di, dj = s.R[i], np.where(wall, 0.0, s.R[jj])  # lever arm R, as pair_style granular
             for a in range(3):
                 T[:, a] += np.bincount(i, di * tq[:, a], s.n) + np.bincount(jj, dj * tq[:, a], s.n)
         for a in range(3):

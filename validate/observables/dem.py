@@ -153,3 +153,10 @@ def kinetic_energy_ratio(traj, scene) -> float:
     """Translational kinetic energy at the end over its largest sampled value (rest: -> 0)."""
     ke = 0.5 * np.sum(traj.fields["mass"][None, :, None] * traj.v ** 2, axis=(1, 2))
     return float(ke[-1] / ke.max())
+
+
+@observable("rolling_velocity_ratio", method=M)
+def rolling_velocity_ratio(traj, scene) -> float:
+    """Final speed of sphere 0 along its initial direction over the initial speed."""
+    v0 = traj.v[0, 0]
+    return float(traj.v[-1, 0] @ v0 / (v0 @ v0))
