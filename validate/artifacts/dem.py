@@ -16,6 +16,9 @@ def dem_artifacts(scene, out: Path):
     from reference import dem
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    note = ""
+    if scene.geometry["layout"] == "pour" and scene.geometry["n"] > 2000 and scene.quick:
+        scene, note = scene.quick_mode(), " (the quick-mode pour: the full bed is the case's run)"
     traj = dem.simulate(scene)
     items = []
     if traj.x.shape[1] <= 2 and ("wall" in scene.effects or traj.x.shape[1] == 2):
@@ -24,12 +27,12 @@ def dem_artifacts(scene, out: Path):
     else:
         vtu = out / "final_state.vtu"
         write_vtu(traj, vtu)
-        items.append(("Final state of the spheres (VTU: radius, velocity; open in ParaView)", vtu))
+        items.append(("Final state of the spheres (VTU: radius, velocity; open in ParaView)" + note, vtu))
         png = out / "bed.png"
         try:
             from ..adapters.child import run_isolated
             run_isolated(render_bed, str(vtu), str(png), timeout=120)
-            items.append(("The spheres at the end (pyvista, off-screen)", png))
+            items.append(("The spheres at the end (pyvista, off-screen)" + note, png))
         except Exception as e:  # no OpenGL context here: a matplotlib picture instead
             _scatter(traj, png, f"pyvista unavailable ({type(e).__name__}: {str(e)[:80]})")
             items.append(("The spheres at the end (matplotlib; pyvista could not render here)", png))
