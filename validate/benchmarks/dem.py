@@ -79,13 +79,16 @@ def throughput(quick: bool) -> dict:
     for n in sizes:
         s = bed_scene(n, steps)
         _time("reference", s.override({"time.t_end": 2e-5, "time.sample_every": 1}), 1)  # compile
-        t_ref, tr = _time("reference", s, repeats)
-        contacts = _contacts(tr, s)
-        row = dict(N=n, steps=steps, contacts_per_particle=contacts,
-                   reference_Mps=n * steps / t_ref / 1e6)
+        t_ref, t_lmp = [], []
+        for _ in range(repeats):  # interleaved, so both engines see the same machine load
+            t, tr = _time("reference", s, 1)
+            t_ref.append(t)
+            if lam is None:
+                t_lmp.append(_time("lammps", s, 1)[0])
+        row = dict(N=n, steps=steps, contacts_per_particle=_contacts(tr, s),
+                   reference_Mps=n * steps / float(np.median(t_ref)) / 1e6)
         if lam is None:
-            t_lmp, _ = _time("lammps", s, repeats)
-            row["lammps_Mps"] = n * steps / t_lmp / 1e6
+            row["lammps_Mps"] = n * steps / float(np.median(t_lmp)) / 1e6
             row["reference_over_lammps"] = row["reference_Mps"] / row["lammps_Mps"]
         rows.append(row)
     if lam:
@@ -123,7 +126,7 @@ def scaling(quick: bool) -> dict:
     from reference.neighbors import pairs_within
     rng = np.random.default_rng(0)
     sizes = [1000, 4000, 16000] if quick else [1000, 4000, 16000, 64000, 250000, 1000000]
-    brute = [500, 1000, 2000] if quick else [1000, 2000, 4000, 8000, 16000]
+    brute = [500, 1000, 2000] if quick else [1000, 2000, 4000, 8000]
     rows, tb, tn = [], {}, {}
     for n in sorted(set(sizes) | set(brute)):
         L = (n / 0.5) ** (1 / 3)  # 0.5 particles per unit volume, cutoff 1
