@@ -165,7 +165,7 @@ class Model:
         self.pairs, self.x_built = np.empty((0, 2), np.int64), None
         self.keys, self.hist = np.empty(0, np.int64), np.empty((0, 3))
         self.elastic, self.fcontact, self.rebuilds = 0.0, np.zeros((s.n, 3)), 0
-        self.kernel = scene.time["kernel"]
+        self.kernel, self.setup = scene.time["kernel"], False
         if self.kernel == "numba" and "contact" in self.by:
             self._setup_kernel()
         self.invm = np.concatenate([np.repeat(1 / s.m[:, None], 3, 1), np.repeat(1 / s.I[:, None], 3, 1)], 1)
@@ -213,14 +213,16 @@ class Model:
             p = self.neighbours(x)
             if p is not old:
                 self.phist = K.remap_history(old, self.phist, p, s.n) if a["fric"] else np.zeros((len(p), 3))
-            self.elastic += K.pair_forces(x, v, w, s.R, s.m, p, self.phist, s.length, s.periodic,
-                                          self.kn_pair, a["ncode"], a["dcode"], a["dval"], a["fric"],
-                                          a["kt"], a["gr"], a["mu"], s.dt, F, T)
+            ph, dt = (self.phist.copy(), 0.0) if self.setup else (self.phist, s.dt)
+            self.elastic += K.pair_forces(x, v, w, s.R, s.m, p, ph, s.length, s.periodic,
+                                          self.kn_pair, a["ncode"], a["dcode"], a["dval"], a["fric"] and not self.setup,
+                                          a["kt"], a["gr"], a["mu"], dt, F, T)
         if "wall" in self.by:
             wl = self.by["wall"]
-            self.elastic += K.wall_forces(x, v, w, s.R, s.m, wl.axis, wl.position, wl.sign, self.whist,
-                                          self.kn_wall, a["ncode"], a["dcode"], a["dval"], a["fric"],
-                                          a["kt"], a["gr"], a["mu"], s.dt, F, T)
+            wh, dt = (self.whist.copy(), 0.0) if self.setup else (self.whist, s.dt)
+            self.elastic += K.wall_forces(x, v, w, s.R, s.m, wl.axis, wl.position, wl.sign, wh,
+                                          self.kn_wall, a["ncode"], a["dcode"], a["dval"], a["fric"] and not self.setup,
+                                          a["kt"], a["gr"], a["mu"], dt, F, T)
 
     def contacts(self, x):
         """Pair and wall contacts: i, j (j = -1 - wall index for walls), delta, n, m*, R*."""
@@ -286,11 +288,16 @@ class Model:
             vt = vr - vn[:, None] * n + np.cross(n, wr)
             keys = i * (s.n + 64) + np.where(wall, s.n - 1 - j, j)
             xi = self._history(keys)
-            xi, ft = self.by["friction"].force(xi, n, vt, fn, eta)
-            self.keys, self.hist = keys, xi
+            xi, ft = self.by["friction"].force(xi, n, vt, fn, eta, not self.setup)
+            if self.setup:
+                ft = np.zeros_like(ft)
+            else:
+                self.keys, self.hist = keys, xi
             f = f + ft
             tq = -np.cross(n, ft)
-            di, dj = s.R[i], np.where(wall, 0.0, s.R[jj])  # lever arm R, as pair_style granular
+            # lever arms as pair_style granular / fix wall/gran: R - delta/2 for pairs, R at walls
+            di = np.where(wall, s.R[i], s.R[i] - 0.5 * d)
+            dj = np.where(wall, 0.0, s.R[jj] - 0.5 * d)
             for a in range(3):
                 T[:, a] += np.bincount(i, di * tq[:, a], s.n) + np.bincount(jj, dj * tq[:, a], s.n)
         for a in range(3):
@@ -328,7 +335,11 @@ def run(model, h, n_steps, integrator, sample_every=1, blowup=1e6, check_every=1
     X0 = np.concatenate([s.x0, np.zeros_like(s.x0)], 1)
     V0 = np.concatenate([s.v0, np.zeros_like(s.v0)], 1)
     t0 = time.perf_counter()
+    # The t = 0 evaluation applies no tangential force and leaves the history alone: measured
+    # in LAMMPS 2025.7 (fix wall/gran and pair granular in setup give f_t = 0, LAMMPS-NOTES.md).
+    model.setup = True
     c = _start(X0, V0, model.accel, h, integrator)
+    model.setup = False
     idx = sorted(set(range(0, n_steps + 1, sample_every)) | {n_steps})
     S = len(idx)
     xs, vs, ws, fs = (np.empty((S, s.n, 3)) for _ in range(4))

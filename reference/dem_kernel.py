@@ -99,7 +99,7 @@ def pair_forces(x, v, w, R, m, pairs, hist, length, periodic, kn, ncode, dcode, 
         F[j, 1] -= fy
         F[j, 2] -= fz
         if fric:
-            ai, aj = R[i], R[j]  # lever arm R (pair_style granular; gran/hooke/history uses R - delta/2)
+            ai, aj = R[i] - 0.5 * d, R[j] - 0.5 * d  # lever arms (walls: R), as pair_style granular
             T[i, 0] += ai * tx
             T[i, 1] += ai * ty
             T[i, 2] += ai * tz

@@ -96,13 +96,15 @@ def coulomb(p, system):
     `tangential linear_history`)."""
     mu, kt, gr, dt = p["mu"], p["kt"], p["gamma_ratio"], system.dt
 
-    def force(xi, n, vt, fn, eta):
+    def force(xi, n, vt, fn, eta, update=True):
+        """update=False (the t = 0 evaluation): the history is used, not advanced."""
+        h = dt if update else 0.0
         r = np.einsum("cd,cd->c", xi, n)
         mag = np.linalg.norm(xi, axis=1)
         xi = xi - r[:, None] * n
         prj = np.linalg.norm(xi, axis=1)
         xi = xi * np.where(prj > 0, mag / np.where(prj > 0, prj, 1), 0.0)[:, None]
-        xi = xi + dt * vt
+        xi = xi + h * vt
         damp = (gr * eta)[:, None]
         ft = -kt * xi - damp * vt
         fmag = np.linalg.norm(ft, axis=1)

@@ -119,6 +119,8 @@ def lammps_trajectory_difference(traj, scene) -> float:
     scene (only meaningful on a trajectory of another engine)."""
     from ..adapters import get
     other = get("lammps").run(scene)
+    if other.x.shape != traj.x.shape:
+        raise ValueError(f"the LAMMPS run sampled {other.x.shape[0]} states, this one {traj.x.shape[0]}")
     return float(np.max(np.abs(traj.x - other.x)) / peak_overlap(traj, scene))
 
 
@@ -160,3 +162,15 @@ def rolling_velocity_ratio(traj, scene) -> float:
     """Final speed of sphere 0 along its initial direction over the initial speed."""
     v0 = traj.v[0, 0]
     return float(traj.v[-1, 0] @ v0 / (v0 @ v0))
+
+
+@observable("angular_momentum_error", method=M)
+def angular_momentum_error(traj, scene) -> float:
+    """max_t |L(t) - L(0)| / |L(0)|, L = sum m x × v + I w (I = 2/5 m R^2): conserved when
+    the contact forces act at the contact point (lever arms R - delta/2 for equal spheres);
+    velocity Verlet conserves it to round-off."""
+    m, R = traj.fields["mass"], traj.fields["radius"]
+    L = np.sum(m[None, :, None] * np.cross(traj.x, traj.v), axis=1)
+    if "omega" in traj.fields:
+        L = L + np.sum((0.4 * m * R * R)[None, :, None] * traj.fields["omega"], axis=1)
+    return float(np.max(np.linalg.norm(L - L[0], axis=1)) / np.linalg.norm(L[0]))
