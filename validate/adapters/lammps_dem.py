@@ -98,7 +98,8 @@ def script(scene, s: System, data: str) -> list[str]:
         g = scene.effects["gravity"].params
         vec = " ".join("-1" if a == g["axis"] else "0" for a in "xyz")
         lines.append(f"fix gravity all gravity {g['g']!r} vector {vec}")
-    lines += [f"timestep {scene.time['dt']!r}", "thermo_modify lost error"] + NAN_GUARD
+    lines += [f"timestep {scene.time['dt']!r}", "thermo_modify lost error",
+              "compute partival_xu all property/atom xu yu zu"] + NAN_GUARD  # unwrapped positions
     return lines
 
 
@@ -124,7 +125,7 @@ def run(scene) -> Trajectory:
     every = tm["sample_every"]
     setup = script(scene, s, data.name)
     dump = stem.parent / (stem.name + ".dump")
-    saved = setup + [f"dump out all custom {every} {dump.name} id x y z vx vy vz fx fy fz omegax omegay omegaz",
+    saved = setup + [f"dump out all custom {every} {dump.name} id xu yu zu vx vy vz fx fy fz omegax omegay omegaz",
                      "dump_modify out sort id format float %.17g", f"run {n_steps}"]
     inp = stem.parent / (stem.name + ".in")
     atomic_write(inp, "# partival: generated from " + str(scene.path) + "\n# rerun: lmp -in "
@@ -135,7 +136,7 @@ def run(scene) -> Trajectory:
         here = [line.replace(f"read_data {data.name}", f"read_data {data}") for line in setup]
         here.append("run 0 post no")  # forces at t = 0 for the first sample (setup leaves history alone)
         out = run_script(here, n_steps // every, every,
-                         {"x": ("x", 3), "v": ("v", 3), "f": ("f", 3), "omega": ("omega", 3)})
+                         {"x": ("c_partival_xu", 3), "v": ("v", 3), "f": ("f", 3), "omega": ("omega", 3)})
     else:
         out = _mpi(inp, np_, dump, s.n)
     run_s = time.perf_counter() - t1
@@ -180,7 +181,7 @@ def _mpi(inp: Path, np_: int, dump: Path, n: int) -> dict:
 
 
 def parse_dump(path: Path, n: int) -> dict:
-    """A `dump custom ... id x y z vx vy vz fx fy fz omegax omegay omegaz` file, sorted by id
+    """A `dump custom ... id xu yu zu vx vy vz fx fy fz omegax omegay omegaz` file, sorted by id
     -> {x, v, f, omega: (S, n, 3)}."""
     lines = path.read_text().splitlines()
     frames, k = [], 0
