@@ -9,6 +9,10 @@ Bins have side >= the cutoff, so no pair closer than the cutoff is missed; every
 at fixed density. Boxes are periodic or open per dimension; periodic distances use the minimum
 image (the cutoff must stay below half of every periodic box length).
 
+Steps 1-3 are numpy (np.bincount, np.cumsum) plus a compiled counting-sort scatter; step 4 is
+either numpy candidate arrays (`candidate_pairs`, any d) or a compiled loop over the sorted
+particles (`_binned_pairs`, 3D, the default); both give the same pairs (tests/test_neighbors.py).
+
 Arrays: x (N, d) positions, m; box_lo, box_hi (d,); periodic (d,) bools; pairs (P, 2) with i < j.
 """
 from __future__ import annotations
@@ -30,7 +34,83 @@ try:
             order[ptr[c]] = i
             ptr[c] += 1
         return order
+
+    @numba.njit(cache=True, inline="always")
+    def _wrap(c, n, periodic):
+        """Bin coordinate c folded into [0, n) on a periodic axis; -1 outside an open one."""
+        if periodic:
+            return c % n
+        return c if 0 <= c < n else -1
+
+    @numba.njit(cache=True)
+    def _binned_pairs(x, ijk, shape, periodic, start, order, length, cut2, radii, skin, use_radii):
+        """Steps 3-4 compiled: for each particle i, the distinct neighbour bins (27, fewer when
+        a periodic axis has < 3 bins), the j > i in them within the cutoff; rows sorted (i, j)."""
+        n = x.shape[0]
+        xs = np.empty((n, 3))
+        for p in range(n):
+            for d in range(3):
+                xs[p, d] = x[order[p], d]
+        counts = np.zeros(n, np.int64)
+        out_j = np.empty(0, np.int64)
+        for sweep in range(2):
+            if sweep == 1:
+                offs = np.zeros(n + 1, np.int64)
+                offs[1:] = np.cumsum(counts)
+                out_j = np.empty(offs[n], np.int64)
+            nb = np.empty(27, np.int64)
+            buf = np.empty(n, np.int64)
+            for p in range(n):  # in bin order: the bins' particles are contiguous in xs
+                i = order[p]
+                m = 0
+                for a in range(-1, 2):
+                    for b in range(-1, 2):
+                        for c in range(-1, 2):
+                            c0 = _wrap(ijk[i, 0] + a, shape[0], periodic[0])
+                            c1 = _wrap(ijk[i, 1] + b, shape[1], periodic[1])
+                            c2 = _wrap(ijk[i, 2] + c, shape[2], periodic[2])
+                            if c0 < 0 or c1 < 0 or c2 < 0:
+                                continue
+                            lin = (c0 * shape[1] + c1) * shape[2] + c2
+                            dup = False
+                            for q in range(m):
+                                if nb[q] == lin:
+                                    dup = True
+                            if not dup:
+                                nb[m] = lin
+                                m += 1
+                k = 0
+                for q in range(m):
+                    for s in range(start[nb[q]], start[nb[q] + 1]):
+                        j = order[s]
+                        if j <= i:
+                            continue
+                        r2 = 0.0
+                        for d in range(3):
+                            dd = xs[p, d] - xs[s, d]
+                            if periodic[d]:
+                                dd -= length[d] * np.round(dd / length[d])
+                            r2 += dd * dd
+                        cut = cut2
+                        if use_radii:
+                            cc = radii[i] + radii[j] + skin
+                            cut = cc * cc
+                        if r2 < cut:
+                            buf[k] = j
+                            k += 1
+                if sweep == 0:
+                    counts[i] = k
+                else:
+                    out_j[offs[i]:offs[i] + k] = np.sort(buf[:k])
+        pairs = np.empty((out_j.shape[0], 2), np.int64)
+        for i in range(n):
+            for s in range(offs[i], offs[i + 1]):
+                pairs[s, 0] = i
+                pairs[s, 1] = out_j[s]
+        return pairs
 except ImportError:  # pragma: no cover - numba is a dependency; the stable sort is equivalent
+    numba = None
+
     def _scatter(cell, start, n):
         return np.argsort(cell, kind="stable")
 
@@ -107,16 +187,22 @@ def candidate_pairs(bins: Bins):
     return np.stack([np.concatenate(si), np.concatenate(sj)], axis=1)
 
 
-def pairs_within(x, cutoff, box_lo, box_hi, periodic, radii=None, skin=0.0):
+def pairs_within(x, cutoff, box_lo, box_hi, periodic, radii=None, skin=0.0, compiled=True):
     """Pairs (P, 2), i < j, sorted lexicographically, with |x_i - x_j| < cutoff_ij.
 
     cutoff_ij = cutoff when radii is None, else r_i + r_j + skin (cutoff must then be >= the
     largest r_i + r_j + skin). O(N) at fixed density: binning, counting sort, cumulative sum.
+    compiled: the pair loop in numba (3D); else the numpy candidate arrays (same pairs).
     """
     x = np.asarray(x, float)
     if len(x) < 2:
         return np.empty((0, 2), np.int64)
     bins = Bins(x, cutoff, box_lo, box_hi, periodic)
+    if compiled and numba is not None and bins.d == 3:
+        length = bins.hi - bins.lo
+        r = np.zeros(len(x)) if radii is None else np.asarray(radii, float)
+        return _binned_pairs(x, bins.ijk, bins.shape, bins.periodic, bins.start, bins.order, length,
+                             float(cutoff) ** 2, r, float(skin), radii is not None)
     p = candidate_pairs(bins)
     length = bins.hi - bins.lo
     dx = minimum_image(x[p[:, 0]] - x[p[:, 1]], length, bins.periodic)

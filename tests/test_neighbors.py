@@ -27,7 +27,9 @@ def test_binned_equals_all_pairs_and_ckdtree(box, periodic):
     binned = pairs_within(x, 1.0, (0, 0, 0), box, per)
     brute = pairs_all(x, 1.0, (0, 0, 0), box, per)
     tree = _tree_pairs(x, 1.0, box, periodic)
+    arrays = pairs_within(x, 1.0, (0, 0, 0), box, per, compiled=False)
     assert len(binned) > 0
+    assert np.array_equal(binned, arrays), "compiled and numpy pair loops differ"
     assert np.array_equal(binned, brute), f"binned {len(binned)} pairs, all-pairs {len(brute)}"
     assert np.array_equal(binned, tree), f"binned {len(binned)} pairs, cKDTree {len(tree)}"
 
@@ -36,7 +38,9 @@ def test_mixed_periodicity_equals_all_pairs():
     box = (4.0, 2.2, 6.0)
     x = _points(500, box, seed=3)
     for per in [(True, False, False), (False, True, True), (True, True, False)]:
-        assert np.array_equal(pairs_within(x, 1.0, (0, 0, 0), box, per), pairs_all(x, 1.0, (0, 0, 0), box, per)), per
+        brute = pairs_all(x, 1.0, (0, 0, 0), box, per)
+        assert np.array_equal(pairs_within(x, 1.0, (0, 0, 0), box, per), brute), per
+        assert np.array_equal(pairs_within(x, 1.0, (0, 0, 0), box, per, compiled=False), brute), per
 
 
 def test_radius_dependent_cutoff_equals_brute_force():
@@ -44,6 +48,8 @@ def test_radius_dependent_cutoff_equals_brute_force():
     box = (6.0, 6.0, 6.0)
     x, R = _points(600, box, 7), rng.uniform(0.2, 0.5, 600)
     p = pairs_within(x, 2 * R.max() + 0.1, (0, 0, 0), box, (True,) * 3, radii=R, skin=0.1)
+    q = pairs_within(x, 2 * R.max() + 0.1, (0, 0, 0), box, (True,) * 3, radii=R, skin=0.1, compiled=False)
+    assert np.array_equal(p, q)
     i, j = np.triu_indices(600, 1)
     dx = x[i] - x[j]
     dx -= np.asarray(box) * np.round(dx / np.asarray(box))
