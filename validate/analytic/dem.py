@@ -55,8 +55,12 @@ def _elastic_hertz(scene):
 
 @VALUES.register("dem_restitution")
 def restitution(scene) -> float:
-    """e = exp(-pi zeta / sqrt(1 - zeta^2)) for Hooke; 1 for an undamped Hertz contact."""
-    c = scene.effects["contact"]
+    """e = exp(-pi zeta / sqrt(1 - zeta^2)) for Hooke; the declared e of a restitution dashpot
+    (exact for Hooke; Tsuji et al. 1992's Hertz fit, ~1e-4 per LAMMPS-NOTES.md); 1 for an
+    undamped Hertz contact."""
+    c, d = scene.effects["contact"], scene.effects.get("damping")
+    if d is not None and d.model == "restitution":
+        return float(d.params["e"])
     if c.model == "hertz":
         _elastic_hertz(scene)
         return 1.0
