@@ -170,7 +170,8 @@ def run_benchmarks(names=None, quick=False) -> list[dict]:
         try:
             res = fn(quick)
             out.append(dict(name=name, title=fn.title, status="pass", columns=res["columns"],
-                            rows=res["rows"], notes=res.get("notes", []), quick=quick))
+                            rows=res["rows"], notes=res.get("notes", []), quick=quick,
+                            **({"plot": res["plot"]} if "plot" in res else {})))
         except Exception as e:  # one failing benchmark never stops the others
             out.append(dict(name=name, title=fn.title, status="error", columns=[], rows=[],
                             notes=[], error=f"{type(e).__name__}: {e}", quick=quick))

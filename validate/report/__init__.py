@@ -151,6 +151,10 @@ def _bench_page(out, bench, env, quick):
         if b["rows"]:
             df = pd.DataFrame(b["rows"], columns=b["columns"])
             _csv(out, f"bench-{b['name']}", df)
+            if b.get("plot"):
+                png = out / "figures" / f"bench-{b['name']}.png"
+                figures.bench_plot(b, png)
+                body.append(f"<img src='figures/{png.name}' alt='{html.escape(b['title'])}'>")
             body.append(_table(df))
         body += [f"<p class='note'>{html.escape(n)}</p>" for n in b["notes"]]
     atomic_write(out / "benchmarks.html", _page("partival benchmarks", "\n".join(body), env, quick))

@@ -87,3 +87,24 @@ def stability(rows, path, title):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     _save(fig, path)
+
+
+def bench_plot(bench, path):
+    """A benchmark's own plot: rows grouped into curves (plot = {x, y, group, xlabel, ylabel, loglog})."""
+    spec = bench["plot"]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    groups = {}
+    for r in bench["rows"]:
+        groups.setdefault(r[spec["group"]], []).append(r)
+    for k, (name, rows) in enumerate(groups.items()):
+        rows = sorted(rows, key=lambda r: r[spec["x"]])
+        ax.plot([r[spec["x"]] for r in rows], [r[spec["y"]] for r in rows], "o-", color=f"C{k}", label=name)
+    if spec.get("loglog"):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlabel(spec["xlabel"])
+    ax.set_ylabel(spec["ylabel"])
+    ax.set_title(bench["title"], fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(fig, path)
