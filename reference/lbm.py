@@ -1,0 +1,351 @@
+"""Lattice Boltzmann method, D2Q9 (chapter 10.3.2, eqs. 10.37-10.42).
+
+Populations f (9, nx, ny) on a square lattice (lattice units: dx = dt = 1, c_s^2 = 1/3).
+One step is collide then stream, eq. (10.37):
+    f_a(x + c_a, t + 1) = f_a*(x, t),   f_a* = f_a + Omega_a,
+density and momentum by (10.38)-(10.39) (with Guo's half-force shift), and the BGK collision
+(10.42) Omega_a = -(f_a - f_a^eq)/tau (the chapter prints it without the minus sign; the
+relaxation is toward equilibrium) or its two-relaxation-time (TRT) generalisation.
+Both conserve mass and momentum exactly, (10.40)-(10.41).
+
+Effects: [effects.collision] bgk | trt (required), [effects.force] guo (a uniform body force),
+[effects.walls] bounce_back (half-way bounce-back, moving walls). Absent walls = periodic.
+This module is the readable numpy SPECIFICATION; reference/lbm_kernels/numba_d2q9.py is the
+fused fast path, tested against it to round-off (tests/test_lbm_fast.py).
+
+References: Qian, d'Humieres & Lallemand 1992 (Europhys. Lett. 17:479) for D2Q9 BGK;
+Ginzburg, Verhaeghe & d'Humieres 2008 (Commun. Comput. Phys. 3:427) for TRT and the magic
+parameter; Guo, Zheng & Shi 2002 (Phys. Rev. E 65:046308) for the forcing; Ladd 1994
+(J. Fluid Mech. 271:285) for moving-wall bounce-back; Krueger et al. 2017, "The Lattice
+Boltzmann Method", Springer (ch. 5-6) for all of them.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import effects as fx
+from .preflight import Limit
+from .schema import Field, SceneError, positive
+from .trajectory import Diverged, Trajectory
+
+# --- the D2Q9 lattice: velocities c_a (9, 2), weights w_a, opposite directions ----------------
+C = np.array([(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)])
+W = np.array([4 / 9] + [1 / 9] * 4 + [1 / 36] * 4)
+OPP = np.array([0, 3, 4, 1, 2, 7, 8, 5, 6])
+CS2 = 1.0 / 3.0
+MAGIC_TRT = 3.0 / 16.0
+
+METHOD = fx.method(
+    "lbm", "Lattice Boltzmann D2Q9: BGK and TRT", chapter="10.3.2",
+    stages=("collide", "boundary"),
+    sections={
+        "geometry": {
+            "dx": positive("lattice spacing as a fraction of the domain height H: ny = 1/dx cells "
+                           "across (a float so that convergence studies can sweep it)"),
+            "nx": Field("int", 0, "cells along x; 0: the same as ny", low=0, low_inclusive=True),
+        },
+        "initial": {
+            "flow": Field("str", "rest", "initial velocity field", (
+                "rest", "taylor_green", "shear_wave")),
+            "amplitude": Field("float", 0.0, "velocity amplitude U of the initial flow, lattice units"),
+            "reynolds": Field("float", 0.0, "if > 0: U = Re nu / ny (diffusive scaling), overrides "
+                              "amplitude", low=0.0, low_inclusive=True),
+            "velocity": Field("floats", [0.0, 0.0], "uniform background velocity (ux, uy), lattice units"),
+            "noise": Field("float", 0.0, "random velocity perturbation amplitude, lattice units",
+                           low=0.0, low_inclusive=True),
+            "mode": Field("int", 1, "wave number of taylor_green / shear_wave (periods per side)", low=0),
+            "seed": Field("int", 0, "random seed of the noise"),
+        },
+        "time": {
+            "steps": Field("int", 0, "number of steps (or give t_viscous)", low=0, low_inclusive=True),
+            "t_viscous": Field("float", 0.0, "run length in viscous times ny^2 / nu", low=0.0,
+                               low_inclusive=True),
+            "sample_every": Field("int", 0, "steps between samples; 0: first and last only",
+                                  low=0, low_inclusive=True),
+            "steady_tol": Field("float", 0.0, "stop when max|du| per step / max|u| < steady_tol "
+                                "(checked every check_every steps); 0: never", low=0.0,
+                                low_inclusive=True),
+            "check_every": Field("int", 100, "steps between divergence (and steady) checks", low=0),
+            "max_speed": Field("float", 0.5, "divergence when max |u| exceeds this (lattice units; "
+                               "c_s = 0.577)", low=0.0),
+            "kernel": Field("str", "numba", "the numpy specification or the fused numba kernel",
+                            ("numpy", "numba")),
+        },
+    },
+)
+
+
+# --- effects --------------------------------------------------------------------------------
+
+def _tau(p, where="effects.collision"):
+    return p["tau"]
+
+
+@fx.term("lbm", "collision", "bgk", stage="collide",
+         params={"tau": Field("float", doc="relaxation time tau (lattice units); nu = c_s^2 (tau - 1/2)")})
+def bgk(p, lattice):
+    """BGK single relaxation time, eq. (10.42): Omega = -(f - f^eq)/tau; TRT with w+ = w- = 1/tau,
+    so Lambda = (tau - 1/2)^2."""
+    om = 1.0 / p["tau"]
+    return dict(omega_plus=om, omega_minus=om, nu=CS2 * (p["tau"] - 0.5))
+
+
+@fx.term("lbm", "collision", "trt", stage="collide",
+         params={"tau": Field("float", doc="symmetric relaxation time tau+ (sets nu = c_s^2 (tau+ - 1/2))"),
+                 "magic": positive("Lambda = (tau+ - 1/2)(tau- - 1/2); 3/16 puts bounce-back walls "
+                                   "exactly half-way", MAGIC_TRT)})
+def trt(p, lattice):
+    """Two relaxation times (Ginzburg et al. 2008): the even part of f - f^eq relaxes at
+    w+ = 1/tau+, the odd part at w- = 1/tau-, tau- = 1/2 + Lambda/(tau+ - 1/2)."""
+    tp = p["tau"]
+    tm = 0.5 + p["magic"] / (tp - 0.5) if tp != 0.5 else math.inf
+    return dict(omega_plus=1.0 / tp, omega_minus=1.0 / tm, nu=CS2 * (tp - 0.5))
+
+
+@fx.term("lbm", "force", "guo", stage="collide",
+         params={"fx": Field("float", 0.0, "body-force density along x, lattice units"),
+                 "fy": Field("float", 0.0, "body-force density along y, lattice units"),
+                 "reynolds": Field("float", 0.0, "if > 0: fx = 8 nu^2 Re / ny^3, the force that drives "
+                                   "a channel of height ny to u_max = Re nu / ny", low=0.0,
+                                   low_inclusive=True)})
+def guo(p, lattice):
+    """Guo forcing (Guo, Zheng & Shi 2002): u = (sum f c + F/2)/rho; source
+    S_a = (1 - w/2) w_a [3 (c_a - u) + 9 (c_a . u) c_a] . F, split into even and odd parts for TRT."""
+    fxv = p["fx"]
+    if p["reynolds"] > 0:
+        fxv = 8.0 * lattice.nu ** 2 * p["reynolds"] / lattice.ny ** 3
+    return dict(force=np.array([fxv, p["fy"]]))
+
+
+@fx.term("lbm", "walls", "bounce_back", stage="boundary",
+         params={"sides": Field("str", "channel", "walls at y = -1/2 and ny - 1/2 (channel), or on all "
+                                "four sides (cavity)", ("channel", "cavity")),
+                 "top_velocity": Field("float", 0.0, "x-velocity of the top wall (lid), lattice units"),
+                 "bottom_velocity": Field("float", 0.0, "x-velocity of the bottom wall, lattice units")})
+def bounce_back(p, lattice):
+    """Half-way bounce-back (Ladd 1994): a population that would cross a wall returns to its node
+    reversed, f_abar(x, t+1) = f_a*(x, t) - 2 w_a rho (c_a . u_w)/c_s^2 for a wall moving at u_w."""
+    return dict(walls_x=p["sides"] == "cavity", u_top=p["top_velocity"], u_bottom=p["bottom_velocity"])
+
+
+class Lattice:
+    """Grid size and the built terms' parameters, in one place for the kernels."""
+
+    def __init__(self, scene):
+        g = scene.geometry
+        ny = 1.0 / g["dx"]
+        if abs(ny - round(ny)) > 1e-9 or round(ny) < 2:
+            raise SceneError(scene.path, "geometry.dx", f"1/dx = {ny:g} must be an integer >= 2")
+        self.ny = int(round(ny))
+        self.nx = g["nx"] or self.ny
+        if "collision" not in scene.effects:
+            raise SceneError(scene.path, "effects.collision", "the LBM needs a collision model",
+                             sorted(fx.effects_of("lbm")["collision"]))
+        tau = scene.effects["collision"].params["tau"]
+        self.nu = CS2 * (tau - 0.5)
+        self.terms = fx.build_terms(scene, self)
+        parts = {k: v for t in self.terms for k, v in t.parts.items()}
+        self.omega_plus, self.omega_minus = parts["omega_plus"], parts["omega_minus"]
+        self.force = parts.get("force", np.zeros(2))
+        self.walls = "u_top" in parts
+        self.walls_x = parts.get("walls_x", False)
+        self.u_top, self.u_bottom = parts.get("u_top", 0.0), parts.get("u_bottom", 0.0)
+
+
+# --- the algorithm, eqs. (10.37)-(10.42) ------------------------------------------------------
+
+def equilibrium(rho, u):
+    """Second-order equilibrium f_a^eq = w_a rho (1 + 3 c.u + 9/2 (c.u)^2 - 3/2 u.u);
+    rho (nx, ny), u (2, nx, ny) -> (9, nx, ny)."""
+    cu = np.einsum("ad,dxy->axy", C.astype(float), u)
+    return W[:, None, None] * rho * (1 + 3 * cu + 4.5 * cu ** 2 - 1.5 * (u ** 2).sum(0))
+
+
+def moments(f, force):
+    """Density (10.38) and velocity (10.39) with Guo's half-force shift: rho u = sum f c + F/2."""
+    rho = f.sum(0)
+    u = (np.einsum("ad,axy->dxy", C.astype(float), f) + 0.5 * force[:, None, None]) / rho
+    return rho, u
+
+
+def guo_source(u, force):
+    """Guo's source w_a [3 (c_a - u) + 9 (c_a . u) c_a] . F, (9, nx, ny)."""
+    c = C.astype(float)
+    cu = np.einsum("ad,dxy->axy", c, u)
+    cf = c @ force
+    uf = np.einsum("dxy,d->xy", u, force)
+    return W[:, None, None] * (3 * (cf[:, None, None] - uf) + 9 * cu * cf[:, None, None])
+
+
+def collide(f, lat: Lattice):
+    """TRT collision (BGK when w+ = w-): f* = f - w+ (f+ - feq+) - w- (f- - feq-)
+    + (1 - w+/2) S+ + (1 - w-/2) S-, with x+ = (x_a + x_abar)/2, x- = (x_a - x_abar)/2."""
+    rho, u = moments(f, lat.force)
+    neq = f - equilibrium(rho, u)
+    s = guo_source(u, lat.force)
+    wp, wm = lat.omega_plus, lat.omega_minus
+    even, odd = 0.5 * (neq + neq[OPP]), 0.5 * (neq - neq[OPP])
+    s_even, s_odd = 0.5 * (s + s[OPP]), 0.5 * (s - s[OPP])
+    return f - wp * even - wm * odd + (1 - wp / 2) * s_even + (1 - wm / 2) * s_odd, rho
+
+
+def stream(fs, rho, lat: Lattice):
+    """Streaming (10.37) on a periodic lattice, then half-way bounce-back at the walls: the
+    populations that entered a wall-adjacent node across a wall are replaced by the reversed
+    post-collision populations of that node (+ the moving-wall term 2 w_a rho c_a.u_w / c_s^2)."""
+    f = np.empty_like(fs)
+    for a in range(9):
+        f[a] = np.roll(fs[a], tuple(C[a]), axis=(0, 1))
+    if not lat.walls:
+        return f
+    sides = []
+    if lat.walls_x:  # left and right first: the top and bottom walls own the corners
+        sides += [(0, 0, 1, 0.0), (0, lat.nx - 1, -1, 0.0)]
+    sides += [(1, 0, 1, lat.u_bottom), (1, lat.ny - 1, -1, lat.u_top)]
+    for axis, node, inward, uw in sides:
+        idx = (slice(None), node) if axis == 0 else (slice(None), slice(None), node)
+        for a in np.flatnonzero(C[:, axis] == inward):
+            f[(a,) + idx[1:]] = fs[(OPP[a],) + idx[1:]] + 6 * W[a] * rho[idx[1:]] * C[a, 0] * uw
+    return f
+
+
+def step_numpy(f, lat: Lattice, n: int):
+    """n collide-stream steps of the specification."""
+    for _ in range(n):
+        fs, rho = collide(f, lat)
+        f = stream(fs, rho, lat)
+    return f
+
+
+# --- initial state, engine --------------------------------------------------------------------
+
+def initial_state(scene, lat: Lattice):
+    """f = f^eq(rho, u) of the [initial] flow (9, nx, ny), and the amplitude U."""
+    rho, u, U = initial_fields(scene, lat)
+    return equilibrium(rho, u), U
+
+
+def initial_fields(scene, lat: Lattice):
+    """rho (nx, ny), u (2, nx, ny) of the [initial] flow and its amplitude U; Taylor-Green carries
+    its pressure p = -U^2/4 (cos 2kx + cos 2ky) in rho = 1 + p / c_s^2."""
+    ini, nx, ny = scene.initial, lat.nx, lat.ny
+    U = ini["reynolds"] * lat.nu / ny if ini["reynolds"] > 0 else ini["amplitude"]
+    x, y = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    u = np.zeros((2, nx, ny))
+    rho = np.ones((nx, ny))
+    kx, ky = 2 * np.pi * ini["mode"] / nx, 2 * np.pi * ini["mode"] / ny
+    if ini["flow"] == "taylor_green":
+        u[0] = -U * np.cos(kx * x) * np.sin(ky * y)
+        u[1] = U * (kx / ky) * np.sin(kx * x) * np.cos(ky * y)
+        p = -0.25 * U ** 2 * (np.cos(2 * kx * x) + (kx / ky) ** 2 * np.cos(2 * ky * y))
+        rho = 1.0 + p / CS2
+    elif ini["flow"] == "shear_wave":
+        u[0] = U * np.sin(ky * y)
+    u += np.asarray(ini["velocity"], float)[:, None, None]
+    if ini["noise"] > 0:
+        u += ini["noise"] * np.random.default_rng(ini["seed"]).uniform(-1, 1, u.shape)
+    return rho, u, U
+
+
+def n_steps(scene, lat: Lattice) -> int:
+    tm = scene.time
+    if (tm["steps"] > 0) == (tm["t_viscous"] > 0):
+        raise SceneError(scene.path, "time.steps", "give exactly one of time.steps and time.t_viscous",
+                         ("steps", "t_viscous"))
+    return tm["steps"] or max(1, int(round(tm["t_viscous"] * lat.ny ** 2 / lat.nu)))
+
+
+def _advance(lat, kernel):
+    if kernel == "numpy":
+        return lambda f, n: step_numpy(f, lat, n)
+    from .lbm_kernels import numba_d2q9
+    return numba_d2q9.stepper(lat)
+
+
+def simulate(scene) -> Trajectory:
+    """Run the scene; fields rho (S, nx, ny) and u (S, 2, nx, ny); t in steps.
+    Raises Diverged when rho or u stop being finite or max |u| exceeds time.max_speed."""
+    t0 = time.perf_counter()
+    lat = Lattice(scene)
+    tm = scene.time
+    total = n_steps(scene, lat)
+    f, U = initial_state(scene, lat)
+    advance = _advance(lat, tm["kernel"])
+    every = tm["sample_every"] or total
+    chunk = math.gcd(every, tm["check_every"]) if tm["sample_every"] else tm["check_every"]
+    setup = time.perf_counter() - t0
+    ts, rhos, us, done, steady = [0], [], [], 0, False
+    rho, u = moments(f, lat.force)
+    rhos.append(rho), us.append(u)
+    u_check = u
+    t1 = time.perf_counter()
+    while done < total and not steady:
+        n = min(chunk, total - done)
+        f = advance(f, n)
+        done += n
+        if done % tm["check_every"] == 0 or done == total:
+            rho, u = moments(f, lat.force)
+            speed = np.sqrt((u ** 2).sum(0)).max()
+            if not (np.isfinite(speed) and np.isfinite(rho).all()) or speed > tm["max_speed"]:
+                raise Diverged(done, float(done), f"max |u| = {speed:.3g} > {tm['max_speed']:g} "
+                               f"(or not finite), tau = {1 / lat.omega_plus:.6g}")
+            if tm["steady_tol"] > 0:
+                change = np.abs(u - u_check).max() / tm["check_every"]
+                steady = change < tm["steady_tol"] * max(np.abs(u).max(), 1e-300)
+                u_check = u
+        if done % every == 0 or done == total or steady:
+            rho, u = moments(f, lat.force)
+            ts.append(done), rhos.append(rho), us.append(u)
+    run_s = time.perf_counter() - t1
+    return Trajectory(np.asarray(ts, float), fields=dict(rho=np.stack(rhos), u=np.stack(us), f=f),
+                      meta=dict(steps=done, dt=1.0, setup_s=setup, run_s=run_s, nu=lat.nu, U=U,
+                                nx=lat.nx, ny=lat.ny, force=lat.force.tolist(), steady=steady,
+                                mlups=lat.nx * lat.ny * done / max(run_s, 1e-12) / 1e6,
+                                terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms]))
+
+
+def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
+    """The largest flow speed the scene is set up to reach, lattice units, and the key that sets it."""
+    _, U = initial_state(scene, lat)
+    ini = scene.initial
+    cands = [(abs(U) + float(np.hypot(*ini["velocity"])) + ini["noise"], "initial.amplitude")]
+    if lat.walls:
+        cands += [(abs(lat.u_top), "effects.walls.top_velocity"),
+                  (abs(lat.u_bottom), "effects.walls.bottom_velocity")]
+        if lat.force[0] and not lat.walls_x:
+            cands.append((abs(lat.force[0]) * lat.ny ** 2 / (8 * lat.nu), "effects.force.fx"))
+    return max(cands)
+
+
+def preflight(scene) -> list[Limit]:
+    """tau > 1/2 (nu > 0) is refused below; the flow speed is refused above the linear
+    (von Neumann) stability limit of the collision at this tau on this grid (reference.
+    lbm_stability) and warned above Mach 0.3 (compressibility error ~ Ma^2)."""
+    lat = Lattice(scene)
+    tau = 1.0 / lat.omega_plus
+    limits = [LowerLimit("effects.collision.tau", tau, 0.5,
+                         "the relaxation time must exceed 1/2: nu = c_s^2 (tau - 1/2) > 0 (eq. 10.42)")]
+    if tau <= 0.5:
+        return limits
+    speed, key = max_speed_estimate(scene, lat)
+    from .lbm_stability import velocity_limit
+    ucrit = velocity_limit(lat.omega_plus, lat.omega_minus)
+    limits.append(Limit(key, speed, ucrit, f"linear stability of a uniform flow under "
+                        f"{'TRT' if lat.omega_minus != lat.omega_plus else 'BGK'} at tau = {tau:.6g} "
+                        f"needs |u| < {ucrit:.4g} (von Neumann, Sterling & Chen 1996)"))
+    if speed / math.sqrt(CS2) > 0.3:
+        limits.append(Limit(key, speed, math.inf, refuse=False,
+                            reason=f"Mach number {speed / math.sqrt(CS2):.3g} > 0.3: compressibility "
+                            "errors ~ Ma^2 exceed 9%"))
+    return limits
+
+
+class LowerLimit(Limit):
+    """A limit key > bound (refused at or below the bound)."""
+
+    @property
+    def violated(self) -> bool:
+        return self.value <= self.bound

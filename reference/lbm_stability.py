@@ -1,0 +1,67 @@
+"""Linear (von Neumann) stability of the D2Q9 BGK/TRT scheme about a uniform flow.
+
+Linearise collide-stream (10.37, 10.42) about f^eq(rho = 1, u = (U, 0)): a perturbation
+df(k) e^{i k.x} is multiplied per step by G(k) = E(k) [I - (w+ P+ + w- P-)(I - J)], with
+E = diag(exp(-i k.c_a)) the streaming, P+- the even/odd projectors, J = d f^eq / d f the
+Jacobian of the equilibrium. The scheme is linearly stable when max_k |eig G(k)| <= 1
+(Sterling & Chen 1996, J. Comput. Phys. 123:196; Lallemand & Luo 2000, Phys. Rev. E 61:6546).
+`velocity_limit` bisects the largest stable U at given relaxation rates, `omega_limit` the
+largest stable w+ at a given U. Wave numbers: the nx x ny grid's own, k = 2 pi (m/nx, n/ny).
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from .lbm import C, OPP, W
+
+_EYE = np.eye(9)
+_PP = 0.5 * (_EYE + _EYE[OPP])
+_PM = 0.5 * (_EYE - _EYE[OPP])
+
+
+def jacobian(u) -> np.ndarray:
+    """J_ab = d f^eq_a / d f_b at rho = 1, velocity u (2,): (9, 9)."""
+    cu = C @ u
+    drho = W * (1 - 4.5 * cu ** 2 + 1.5 * (u @ u))
+    dj = W[:, None] * (3 * C + 9 * cu[:, None] * C - 3 * u[None, :])  # (9, 2)
+    return drho[:, None] + dj @ C.T
+
+
+def growth(omega_plus, omega_minus, U, nx=32, ny=32, angle=0.0) -> float:
+    """max over the grid's wave numbers of the spectral radius of G(k)."""
+    u = U * np.array([np.cos(angle), np.sin(angle)])
+    M = _EYE - (omega_plus * _PP + omega_minus * _PM) @ (_EYE - jacobian(u))
+    kx, ky = np.meshgrid(2 * np.pi * np.arange(nx) / nx, 2 * np.pi * np.arange(ny) / ny, indexing="ij")
+    phase = np.exp(-1j * (kx.ravel()[:, None] * C[:, 0] + ky.ravel()[:, None] * C[:, 1]))  # (K, 9)
+    G = phase[:, :, None] * M[None]
+    return float(np.abs(np.linalg.eigvals(G)).max())
+
+
+def _bisect(stable, lo, hi, rtol=1e-6):
+    if not stable(lo):
+        return lo
+    if stable(hi):
+        return hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@functools.lru_cache(maxsize=256)
+def velocity_limit(omega_plus, omega_minus, nx=32, ny=32, angle=0.0, tol=1e-9) -> float:
+    """Largest U (lattice units, along `angle`) with max_k |eig G| <= 1 + tol; capped at c_s."""
+    return _bisect(lambda U: growth(omega_plus, omega_minus, U, nx, ny, angle) <= 1 + tol,
+                   0.0, np.sqrt(1 / 3))
+
+
+@functools.lru_cache(maxsize=256)
+def omega_limit(U, nx=32, ny=32, magic=None, tol=1e-9) -> float:
+    """Largest stable w+ = 1/tau at flow speed U: BGK (magic None) or TRT at fixed Lambda."""
+    def rates(wp):
+        if magic is None:
+            return wp, wp
+        return wp, 1.0 / (0.5 + magic / (1.0 / wp - 0.5))
+    return _bisect(lambda wp: growth(*rates(wp), U, nx, ny) <= 1 + tol, 1.0, 2.0)

@@ -1,0 +1,142 @@
+"""The lbmpy peer (Bauer et al. 2021, Comput. Math. Appl. 81:208; PyPI `lbmpy`): the same D2Q9
+scene, generated and compiled to C by pystencils with the machine's gcc, run in a spawned child
+(validate.adapters.child.run_isolated) so that a compiler or kernel failure is one case's error.
+
+Mapping: BGK -> Method.SRT (w = 1/tau); TRT -> Method.TRT with relaxation_rates [w+, w-];
+Guo forcing -> ForceModel.GUO; compressible second-order equilibrium (as reference.lbm);
+time_step_order 'collide_stream' so the stored populations are pre-collision, as ours;
+half-way walls: NoSlip, moving walls: UBB (density from the wall node's populations, as ours)
+on the ghost layers N/S (channel) and also W/E (cavity); periodic otherwise. Initial state:
+the equilibrium of the same rho, u. Corners of the cavity may differ (lbmpy's own choice of
+wall at a corner); the channel and periodic cases are the same algorithm.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from reference import lbm
+from reference.trajectory import Diverged, Trajectory
+from . import Adapter, register
+from .child import run_isolated
+
+
+def _supports(scene):
+    if scene.method != "lbm":
+        return f"lbmpy runs lattice Boltzmann scenes only, not {scene.method!r}"
+    try:
+        import importlib.util
+        if importlib.util.find_spec("lbmpy") is None:
+            return "lbmpy is not installed (pip install lbmpy)"
+    except ImportError as e:
+        return f"lbmpy cannot be imported: {e}"
+    return None
+
+
+def spec_of(scene) -> dict:
+    """Plain data describing the scene for the child process."""
+    lat = lbm.Lattice(scene)
+    rho, u, U = lbm.initial_fields(scene, lat)
+    tm = scene.time
+    total = lbm.n_steps(scene, lat)
+    return dict(nx=lat.nx, ny=lat.ny, model=scene.effects["collision"].model,
+                omega_plus=lat.omega_plus, omega_minus=lat.omega_minus,
+                force=[float(v) for v in lat.force], walls=lat.walls, walls_x=lat.walls_x,
+                u_top=lat.u_top, u_bottom=lat.u_bottom, rho=rho, u=u, steps=total,
+                sample_every=tm["sample_every"] or total, check_every=tm["check_every"],
+                steady_tol=tm["steady_tol"], max_speed=tm["max_speed"], nu=lat.nu, U=U,
+                openmp=False, vectorize=False)
+
+
+def build_step(spec):
+    """A lbmpy LatticeBoltzmannStep for `spec` (call inside the child)."""
+    from lbmpy import ForceModel, LBMConfig, LBStencil, Method, Stencil
+    from lbmpy.boundaries import UBB, NoSlip
+    from lbmpy.lbstep import LatticeBoltzmannStep
+    from pystencils.slicing import slice_from_direction
+
+    kw = dict(stencil=LBStencil(Stencil.D2Q9), compressible=True)
+    if spec["model"] == "bgk":
+        kw.update(method=Method.SRT, relaxation_rate=spec["omega_plus"])
+    else:
+        kw.update(method=Method.TRT, relaxation_rates=[spec["omega_plus"], spec["omega_minus"]])
+    if any(spec["force"]):
+        kw.update(force=tuple(spec["force"]), force_model=ForceModel.GUO)
+    opt = {}
+    if spec.get("openmp"):
+        opt["openmp"] = int(spec["openmp"])
+    if spec.get("vectorize"):
+        opt["vectorization"] = {"instruction_set": spec["vectorize"], "assume_aligned": True,
+                                "nontemporal": False, "assume_inner_stride_one": True}
+    periodicity = (True, not spec["walls"]) if not spec["walls_x"] else (False, False)
+    step = LatticeBoltzmannStep(domain_size=(spec["nx"], spec["ny"]), periodicity=periodicity,
+                                lbm_config=LBMConfig(**kw), optimization=opt,
+                                time_step_order="collide_stream", name="partival")
+    if spec["walls"]:
+        bh = step.boundary_handling
+        if spec["walls_x"]:
+            bh.set_boundary(NoSlip(), slice_from_direction("W", 2))
+            bh.set_boundary(NoSlip(), slice_from_direction("E", 2))
+        for d, uw in (("S", spec["u_bottom"]), ("N", spec["u_top"])):
+            bh.set_boundary(UBB((uw, 0.0)) if uw else NoSlip(), slice_from_direction(d, 2))
+    dh = step.data_handling
+    for b in dh.iterate(ghost_layers=False):
+        np.copyto(b[step.velocity_data_name], np.moveaxis(spec["u"], 0, -1)[b.global_slice])
+        np.copyto(b[step.density_data_name], spec["rho"][b.global_slice])
+    step.set_pdf_fields_from_macroscopic_values()
+    return step
+
+
+def _fields(step):
+    return np.array(step.density[:, :], dtype=float), np.moveaxis(np.array(step.velocity[:, :, :]), -1, 0)
+
+
+def run_in_child(spec) -> dict:
+    """The whole run inside the child: samples, steady/divergence checks as reference.lbm."""
+    t0 = time.perf_counter()
+    step = build_step(spec)
+    setup = time.perf_counter() - t0
+    total, every, check = spec["steps"], spec["sample_every"], spec["check_every"]
+    chunk = int(np.gcd(every, check)) if every != total else check
+    rho, u = _fields(step)
+    ts, rhos, us, done, steady, u_check, diverged = [0], [rho], [u], 0, False, u, None
+    t1 = time.perf_counter()
+    while done < total and not steady:
+        n = min(chunk, total - done)
+        step.run(n)
+        done += n
+        if done % check == 0 or done == total:
+            rho, u = _fields(step)
+            speed = float(np.sqrt((u ** 2).sum(0)).max())
+            if not (np.isfinite(speed) and np.isfinite(rho).all()) or speed > spec["max_speed"]:
+                diverged = (done, speed)
+                break
+            if spec["steady_tol"] > 0:
+                change = np.abs(u - u_check).max() / check
+                steady = bool(change < spec["steady_tol"] * max(np.abs(u).max(), 1e-300))
+                u_check = u
+        if done % every == 0 or done == total or steady:
+            rho, u = _fields(step)
+            ts.append(done), rhos.append(rho), us.append(u)
+    return dict(t=np.asarray(ts, float), rho=np.stack(rhos), u=np.stack(us), steps=done, steady=steady,
+                setup_s=setup, run_s=time.perf_counter() - t1, diverged=diverged)
+
+
+def _run(scene):
+    spec = spec_of(scene)
+    out = run_isolated(run_in_child, spec, timeout=600)
+    if out["diverged"]:
+        step, speed = out["diverged"]
+        raise Diverged(step, float(step), f"lbmpy: max |u| = {speed:.3g} > {spec['max_speed']:g} "
+                       "(or not finite)")
+    return Trajectory(out["t"], fields=dict(rho=out["rho"], u=out["u"]),
+                      meta=dict(engine="lbmpy", steps=out["steps"], dt=1.0, setup_s=out["setup_s"],
+                                run_s=out["run_s"], nu=spec["nu"], U=spec["U"], nx=spec["nx"],
+                                ny=spec["ny"], force=spec["force"], steady=out["steady"],
+                                mlups=spec["nx"] * spec["ny"] * out["steps"] / max(out["run_s"], 1e-12) / 1e6,
+                                notes=["lbmpy: SRT/TRT, Guo force, NoSlip/UBB, collide_stream, "
+                                       "compiled C in a child process"]))
+
+
+ADAPTER = register(Adapter("lbmpy", _supports, _run, "lbmpy (pystencils-generated C), in a child process"))

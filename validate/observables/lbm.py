@@ -1,0 +1,130 @@
+"""Observables of the lattice Boltzmann method: every engine's Trajectory has fields rho (S, nx, ny)
+and u (S, 2, nx, ny) in lattice units, t in steps."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analytic import SOLUTIONS
+from ..analytic.lbm import ghia, lattice
+from . import observable
+
+
+def _profile(traj):
+    """u_x(y) at the last sample, averaged along x: (ny,)."""
+    return traj.fields["u"][-1, 0].mean(0)
+
+
+def _reference_profile(scene):
+    name = scene.analytic["solution"]
+    if name not in ("poiseuille", "couette"):
+        raise ValueError(f"{scene.path}: analytic.solution: a profile observable needs poiseuille or couette")
+    return SOLUTIONS.get_fn(name)(scene)
+
+
+@observable("profile_error", method="lbm")
+def profile_error(traj, scene) -> float:
+    """max_y |u_x - u_ref| / max_y |u_ref| at the last sample (channel flows)."""
+    ref = _reference_profile(scene)
+    return float(np.abs(_profile(traj) - ref).max() / np.abs(ref).max())
+
+
+@observable("wall_slip", method="lbm")
+def wall_slip(traj, scene) -> float:
+    """mean_y (u_x - u_ref) / max u_ref: the uniform slip of the channel profile, relative."""
+    ref = _reference_profile(scene)
+    return float((_profile(traj) - ref).mean() / np.abs(ref).max())
+
+
+@observable("profile_curvature_error", method="lbm")
+def profile_curvature_error(traj, scene) -> float:
+    """peak-to-peak of (u_x - u_ref) / max u_ref: zero when the error is a pure uniform slip."""
+    ref = _reference_profile(scene)
+    return float(np.ptp(_profile(traj) - ref) / np.abs(ref).max())
+
+
+@observable("decay_error", method="lbm")
+def decay_error(traj, scene) -> float:
+    """Relative L2 error of u against the analytic viscous decay at the last sample."""
+    ref = SOLUTIONS.get_fn("viscous_decay")(scene, traj.t[-1:])[0]
+    u = traj.fields["u"][-1]
+    return float(np.sqrt(((u - ref) ** 2).sum() / (ref ** 2).sum()))
+
+
+@observable("measured_viscosity", method="lbm")
+def measured_viscosity(traj, scene) -> float:
+    """nu from the decay of the initial mode's amplitude A(t) = <u(t), u(0)> / <u(0), u(0)>
+    between the first and last sample: nu = -ln(A) / (|k|^2 t), lattice units."""
+    u0, u1 = traj.fields["u"][0], traj.fields["u"][-1]
+    amp = (u1 * u0).sum() / (u0 * u0).sum()
+    lat, m = lattice(scene), scene.initial["mode"]
+    k2 = (2 * np.pi * m / lat.ny) ** 2
+    if scene.initial["flow"] == "taylor_green":
+        k2 += (2 * np.pi * m / lat.nx) ** 2
+    return float(-np.log(amp) / (k2 * (traj.t[-1] - traj.t[0])))
+
+
+@observable("viscosity_error", method="lbm")
+def viscosity_error(traj, scene) -> float:
+    """|nu_measured / (c_s^2 (tau - 1/2)) - 1|."""
+    return float(abs(measured_viscosity(traj, scene) / lattice(scene).nu - 1))
+
+
+@observable("mass_drift", method="lbm")
+def mass_drift(traj, scene) -> float:
+    """max_t |sum rho(t) - sum rho(0)| / sum rho(0)  (10.40)."""
+    m = traj.fields["rho"].sum((1, 2))
+    return float(np.abs(m - m[0]).max() / m[0])
+
+
+@observable("momentum_drift", method="lbm")
+def momentum_drift(traj, scene) -> float:
+    """max_t |P(t) - P(0) - N F t| / sum rho(0), P = sum rho u - N F / 2 = sum f c (10.41): the
+    momentum balance of a periodic domain under a uniform body force F, in velocity units."""
+    rho, u = traj.fields["rho"], traj.fields["u"]
+    F = np.asarray(traj.meta.get("force", [0.0, 0.0]))
+    n = rho.shape[1] * rho.shape[2]
+    P = (rho[:, None] * u).sum((2, 3)) - 0.5 * n * F
+    drift = P - P[0] - n * F[None] * (traj.t - traj.t[0])[:, None]
+    return float(np.abs(drift).max() / rho[0].sum())
+
+
+@observable("perturbation_growth", method="lbm")
+def perturbation_growth(traj, scene) -> float:
+    """max |u - <u>| at the last sample over that at the first: the stability criterion."""
+    u = traj.fields["u"]
+    dev = np.abs(u - u.mean((2, 3), keepdims=True)).max((1, 2, 3))
+    return float(dev[-1] / max(dev[0], 1e-300))
+
+
+def centre_lines(traj, lat):
+    """(y, u_x) on x = 1/2 and (x, u_y) on y = 1/2 at the last sample, coordinates in units of
+    the side, velocities raw; walls half-way, so node j sits at (j + 1/2)/n."""
+    u = traj.fields["u"][-1]
+    nx, ny = lat.nx, lat.ny
+    ux = 0.5 * (u[0, (nx - 1) // 2] + u[0, nx // 2])
+    uy = 0.5 * (u[1, :, (ny - 1) // 2] + u[1, :, ny // 2])
+    return (np.arange(ny) + 0.5) / ny, ux, (np.arange(nx) + 0.5) / nx, uy
+
+
+def _ghia_error(traj, scene, line):
+    lat = lattice(scene)
+    y, ux, x, uy = centre_lines(traj, lat)
+    U = lat.u_top
+    if line == "u":
+        coord, val = np.r_[0.0, y, 1.0], np.r_[0.0, ux / U, 1.0]
+    else:
+        coord, val = np.r_[0.0, x, 1.0], np.r_[0.0, uy / U, 0.0]
+    gc, gv = ghia(line)
+    return float(np.abs(np.interp(gc, coord, val) - gv).max())
+
+
+@observable("ghia_u_error", method="lbm")
+def ghia_u_error(traj, scene) -> float:
+    """max over Ghia's points of |u_x/U - u_Ghia| on the vertical centre-line (lid speed U)."""
+    return _ghia_error(traj, scene, "u")
+
+
+@observable("ghia_v_error", method="lbm")
+def ghia_v_error(traj, scene) -> float:
+    """max over Ghia's points of |u_y/U - v_Ghia| on the horizontal centre-line."""
+    return _ghia_error(traj, scene, "v")
