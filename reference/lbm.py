@@ -311,7 +311,8 @@ def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
     """The largest flow speed the scene is set up to reach, lattice units, and the key that sets it."""
     _, U = initial_state(scene, lat)
     ini = scene.initial
-    cands = [(abs(U) + float(np.hypot(*ini["velocity"])) + ini["noise"], "initial.amplitude")]
+    vel = float(np.hypot(*ini["velocity"]))
+    cands = [(abs(U) + vel + ini["noise"], "initial.velocity" if vel > abs(U) else "initial.amplitude")]
     if lat.walls:
         cands += [(abs(lat.u_top), "effects.walls.top_velocity"),
                   (abs(lat.u_bottom), "effects.walls.bottom_velocity")]
@@ -332,7 +333,8 @@ def preflight(scene) -> list[Limit]:
         return limits
     speed, key = max_speed_estimate(scene, lat)
     from .lbm_stability import velocity_limit
-    ucrit = velocity_limit(lat.omega_plus, lat.omega_minus)
+    # a 16 x 16 sample of wave numbers, to 0.1 %: cheap enough to run before every simulation
+    ucrit = velocity_limit(lat.omega_plus, lat.omega_minus, 16, 16, rtol=1e-3)
     limits.append(Limit(key, speed, ucrit, f"linear stability of a uniform flow under "
                         f"{'TRT' if lat.omega_minus != lat.omega_plus else 'BGK'} at tau = {tau:.6g} "
                         f"needs |u| < {ucrit:.4g} (von Neumann, Sterling & Chen 1996)"))

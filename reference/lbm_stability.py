@@ -51,10 +51,11 @@ def _bisect(stable, lo, hi, rtol=1e-6):
 
 
 @functools.lru_cache(maxsize=256)
-def velocity_limit(omega_plus, omega_minus, nx=32, ny=32, angle=0.0, tol=1e-9) -> float:
-    """Largest U (lattice units, along `angle`) with max_k |eig G| <= 1 + tol; capped at c_s."""
+def velocity_limit(omega_plus, omega_minus, nx=32, ny=32, angle=0.0, tol=1e-9, rtol=1e-6) -> float:
+    """Largest U (lattice units, along `angle`) with max_k |eig G| <= 1 + tol; capped at c_s;
+    bisected to rtol."""
     return _bisect(lambda U: growth(omega_plus, omega_minus, U, nx, ny, angle) <= 1 + tol,
-                   0.0, np.sqrt(1 / 3))
+                   0.0, np.sqrt(1 / 3), rtol)
 
 
 @functools.lru_cache(maxsize=256)

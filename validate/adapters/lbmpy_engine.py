@@ -45,11 +45,22 @@ def spec_of(scene) -> dict:
                 force=[float(v) for v in lat.force], walls=lat.walls, walls_x=lat.walls_x,
                 u_top=lat.u_top, u_bottom=lat.u_bottom, rho=rho, u=u, steps=total,
                 sample_every=tm["sample_every"] or total, check_every=tm["check_every"],
-                steady_tol=tm["steady_tol"], max_speed=tm["max_speed"], nu=lat.nu, U=U,
-                openmp=False, vectorize=False)
+                steady_tol=tm["steady_tol"], max_speed=tm["max_speed"], nu=lat.nu, U=U)
 
 
-def build_step(spec):
+def kernel_config(threads: int = 1, avx512: bool = False):
+    """pystencils 2.0 code-generation options: OpenMP threads and AVX-512 intrinsics."""
+    import pystencils as ps
+    cfg = ps.CreateKernelConfig(target=ps.Target.X86_AVX512 if avx512 else ps.Target.CPU)
+    if threads > 1:
+        cfg.cpu.openmp.enable = True
+        cfg.cpu.openmp.num_threads = int(threads)
+    if avx512:
+        cfg.cpu.vectorize.enable = True
+    return cfg
+
+
+def build_step(spec, config=None):
     """A lbmpy LatticeBoltzmannStep for `spec` (call inside the child)."""
     from lbmpy import ForceModel, LBMConfig, LBStencil, Method, Stencil
     from lbmpy.boundaries import UBB, NoSlip
@@ -63,15 +74,9 @@ def build_step(spec):
         kw.update(method=Method.TRT, relaxation_rates=[spec["omega_plus"], spec["omega_minus"]])
     if any(spec["force"]):
         kw.update(force=tuple(spec["force"]), force_model=ForceModel.GUO)
-    opt = {}
-    if spec.get("openmp"):
-        opt["openmp"] = int(spec["openmp"])
-    if spec.get("vectorize"):
-        opt["vectorization"] = {"instruction_set": spec["vectorize"], "assume_aligned": True,
-                                "nontemporal": False, "assume_inner_stride_one": True}
     periodicity = (True, not spec["walls"]) if not spec["walls_x"] else (False, False)
     step = LatticeBoltzmannStep(domain_size=(spec["nx"], spec["ny"]), periodicity=periodicity,
-                                lbm_config=LBMConfig(**kw), optimization=opt,
+                                lbm_config=LBMConfig(**kw), config=config,
                                 time_step_order="collide_stream", name="partival")
     if spec["walls"]:
         bh = step.boundary_handling
@@ -121,6 +126,11 @@ def run_in_child(spec) -> dict:
             ts.append(done), rhos.append(rho), us.append(u)
     return dict(t=np.asarray(ts, float), rho=np.stack(rhos), u=np.stack(us), steps=done, steady=steady,
                 setup_s=setup, run_s=time.perf_counter() - t1, diverged=diverged)
+
+
+def run_many(specs) -> list:
+    """Several runs in one child process (one lbmpy import): for the cross-engine tests."""
+    return [run_in_child(s) for s in specs]
 
 
 def _run(scene):

@@ -9,6 +9,15 @@ from ..analytic.lbm import ghia, lattice
 from . import observable
 
 
+def _matching(traj, scene):
+    """The scene at the trajectory's own grid (a study may pass its base scene with a swept dx)."""
+    ny, nx = traj.meta.get("ny"), traj.meta.get("nx")
+    lat = lattice(scene)
+    if ny is None or (ny == lat.ny and nx == lat.nx):
+        return scene
+    return scene.override({"geometry.dx": 1.0 / ny, "geometry.nx": int(nx)})
+
+
 def _profile(traj):
     """u_x(y) at the last sample, averaged along x: (ny,)."""
     return traj.fields["u"][-1, 0].mean(0)
@@ -24,28 +33,28 @@ def _reference_profile(scene):
 @observable("profile_error", method="lbm")
 def profile_error(traj, scene) -> float:
     """max_y |u_x - u_ref| / max_y |u_ref| at the last sample (channel flows)."""
-    ref = _reference_profile(scene)
+    ref = _reference_profile(_matching(traj, scene))
     return float(np.abs(_profile(traj) - ref).max() / np.abs(ref).max())
 
 
 @observable("wall_slip", method="lbm")
 def wall_slip(traj, scene) -> float:
     """mean_y (u_x - u_ref) / max u_ref: the uniform slip of the channel profile, relative."""
-    ref = _reference_profile(scene)
+    ref = _reference_profile(_matching(traj, scene))
     return float((_profile(traj) - ref).mean() / np.abs(ref).max())
 
 
 @observable("profile_curvature_error", method="lbm")
 def profile_curvature_error(traj, scene) -> float:
     """peak-to-peak of (u_x - u_ref) / max u_ref: zero when the error is a pure uniform slip."""
-    ref = _reference_profile(scene)
+    ref = _reference_profile(_matching(traj, scene))
     return float(np.ptp(_profile(traj) - ref) / np.abs(ref).max())
 
 
 @observable("decay_error", method="lbm")
 def decay_error(traj, scene) -> float:
     """Relative L2 error of u against the analytic viscous decay at the last sample."""
-    ref = SOLUTIONS.get_fn("viscous_decay")(scene, traj.t[-1:])[0]
+    ref = SOLUTIONS.get_fn("viscous_decay")(_matching(traj, scene), traj.t[-1:])[0]
     u = traj.fields["u"][-1]
     return float(np.sqrt(((u - ref) ** 2).sum() / (ref ** 2).sum()))
 
@@ -56,7 +65,7 @@ def measured_viscosity(traj, scene) -> float:
     between the first and last sample: nu = -ln(A) / (|k|^2 t), lattice units."""
     u0, u1 = traj.fields["u"][0], traj.fields["u"][-1]
     amp = (u1 * u0).sum() / (u0 * u0).sum()
-    lat, m = lattice(scene), scene.initial["mode"]
+    lat, m = lattice(_matching(traj, scene)), scene.initial["mode"]
     k2 = (2 * np.pi * m / lat.ny) ** 2
     if scene.initial["flow"] == "taylor_green":
         k2 += (2 * np.pi * m / lat.nx) ** 2
@@ -66,7 +75,7 @@ def measured_viscosity(traj, scene) -> float:
 @observable("viscosity_error", method="lbm")
 def viscosity_error(traj, scene) -> float:
     """|nu_measured / (c_s^2 (tau - 1/2)) - 1|."""
-    return float(abs(measured_viscosity(traj, scene) / lattice(scene).nu - 1))
+    return float(abs(measured_viscosity(traj, scene) / lattice(_matching(traj, scene)).nu - 1))
 
 
 @observable("mass_drift", method="lbm")
@@ -107,7 +116,7 @@ def centre_lines(traj, lat):
 
 
 def _ghia_error(traj, scene, line):
-    lat = lattice(scene)
+    lat = lattice(_matching(traj, scene))
     y, ux, x, uy = centre_lines(traj, lat)
     U = lat.u_top
     if line == "u":

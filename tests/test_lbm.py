@@ -1,0 +1,157 @@
+"""LBM reference (reference.lbm): conservation to round-off, the fast path against the numpy
+specification, pre-flight limits, divergence, bad input, the effect registry."""
+import math
+
+import numpy as np
+import pytest
+
+from reference import effects as fx
+from reference import lbm
+from reference import scene as sc
+from reference.preflight import enforce
+from reference.schema import SceneError
+from reference.trajectory import Diverged
+from validate.runner import run_case, simulate
+
+
+def scene(**over):
+    raw = {"case": {"method": "lbm", "title": "test"}, "geometry": {"dx": 1 / 12, "nx": 10},
+           "initial": {"flow": "taylor_green", "amplitude": 0.05, "noise": 0.01, "seed": 3},
+           "time": {"steps": 40, "sample_every": 10},
+           "effects": {"collision": {"model": "bgk", "tau": 0.8}}}
+    for key, value in over.items():
+        node = raw
+        *head, last = key.split("__")
+        for h in head:
+            node = node.setdefault(h, {})
+        node[last] = value
+    return sc.from_dict(raw, "test.toml")
+
+
+FORCE = {"model": "guo", "fx": 1e-4, "fy": -3e-5}
+WALLS = {"model": "bounce_back", "sides": "cavity", "top_velocity": 0.08, "bottom_velocity": -0.02}
+
+
+@pytest.mark.parametrize("model", ["bgk", "trt"])
+def test_periodic_mass_and_momentum_conserved_to_round_off(model):
+    """(10.40)-(10.41): sum f constant; sum f c grows by exactly F per cell and step."""
+    s = scene(effects__collision__model=model, effects__force=FORCE)
+    lat = lbm.Lattice(s)
+    f0, _ = lbm.initial_state(s, lat)
+    f = lbm.step_numpy(f0, lat, 50)
+    n = lat.nx * lat.ny
+    mass0, mass = f0.sum(), f.sum()
+    p0, p = np.einsum("ad,axy->d", lbm.C, f0), np.einsum("ad,axy->d", lbm.C, f)
+    assert abs(mass - mass0) / mass0 < 1e-14, f"mass drift {abs(mass - mass0) / mass0:.2e}"
+    drift = np.abs(p - p0 - 50 * n * lat.force).max() / mass0
+    assert drift < 1e-15, f"momentum drift {drift:.2e} (velocity units)"
+
+
+@pytest.mark.parametrize("walls", [None, "channel", "cavity"])
+@pytest.mark.parametrize("model", ["bgk", "trt"])
+def test_fast_path_matches_specification(model, walls):
+    """The fused numba kernel equals collide (10.42) + stream (10.37) + bounce-back to round-off."""
+    from reference.lbm_kernels import numba_d2q9
+    over = dict(effects__collision__model=model, effects__force=FORCE)
+    if walls:
+        over["effects__walls"] = dict(WALLS, sides=walls)
+    s = scene(**over)
+    lat = lbm.Lattice(s)
+    f0, _ = lbm.initial_state(s, lat)
+    spec = lbm.step_numpy(f0, lat, 60)
+    fast = numba_d2q9.stepper(lat)(f0, 60)
+    assert np.abs(fast - spec).max() < 1e-14, f"fast path differs by {np.abs(fast - spec).max():.2e}"
+
+
+def test_benchmark_kernel_matches_specification():
+    """The pull-form periodic BGK kernel: stream(pull^n(f0)) == (collide-stream)^n(stream(f0))."""
+    from reference.lbm_kernels import numba_d2q9
+    s = scene()
+    lat = lbm.Lattice(s)
+    f0, _ = lbm.initial_state(s, lat)
+    zero = np.zeros((9, lat.nx, lat.ny))
+    lat_rho = f0.sum(0)
+    streamed = lbm.stream(f0, lat_rho, lat)
+    f, g = f0.copy(), np.empty_like(f0)
+    for _ in range(25):
+        numba_d2q9.periodic_bgk(f, g, lat.omega_plus)
+        f, g = g, f
+    got = lbm.stream(f, lat_rho, lat) + zero
+    want = lbm.step_numpy(streamed, lat, 25)
+    assert np.abs(got - want).max() < 1e-14, np.abs(got - want).max()
+
+
+def test_numpy_and_numba_engines_agree_through_simulate():
+    a = lbm.simulate(scene(time__kernel="numpy", effects__walls=WALLS))
+    b = lbm.simulate(scene(time__kernel="numba", effects__walls=WALLS))
+    assert np.abs(a.fields["u"] - b.fields["u"]).max() < 1e-14
+
+
+def test_active_terms_are_the_declared_effects():
+    lat = lbm.Lattice(scene())
+    assert [f"{t.spec.effect}:{t.spec.model}" for t in lat.terms] == ["collision:bgk"]
+    assert not lat.walls and not lat.force.any()
+    lat = lbm.Lattice(scene(effects__walls=WALLS, effects__force=FORCE))
+    assert sorted(f"{t.spec.effect}:{t.spec.model}" for t in lat.terms) == [
+        "collision:bgk", "force:guo", "walls:bounce_back"]
+
+
+def test_trt_magic_parameter_and_viscosity():
+    lat = lbm.Lattice(scene(effects__collision__model="trt", effects__collision__tau=0.7))
+    lam = (1 / lat.omega_plus - 0.5) * (1 / lat.omega_minus - 0.5)
+    assert lam == pytest.approx(3 / 16, rel=1e-14)
+    assert lat.nu == pytest.approx((0.7 - 0.5) / 3, rel=1e-14)
+
+
+def test_bad_input_names_the_key():
+    with pytest.raises(SceneError, match="geometry.dx"):
+        lbm.Lattice(scene(geometry__dx=0.3))
+    with pytest.raises(SceneError, match="effects.collision"):
+        lbm.Lattice(sc.from_dict({"case": {"method": "lbm", "title": "t"}, "geometry": {"dx": 0.1},
+                                  "time": {"steps": 1}}, "t.toml"))
+    with pytest.raises(SceneError, match="effects.walls.sides"):
+        scene(effects__walls={"model": "bounce_back", "sides": "tube"})
+    with pytest.raises(SceneError, match="time.steps"):
+        lbm.simulate(scene(time__t_viscous=1.0))
+
+
+def test_preflight_refuses_tau_at_or_below_one_half():
+    s = scene(effects__collision__tau=0.5)
+    with pytest.raises(SceneError, match=r"effects.collision.tau.*1/2"):
+        enforce(s, lbm.preflight(s))
+
+
+def test_preflight_refuses_beyond_the_linear_speed_limit_and_warns_at_mach_03():
+    from reference.lbm_stability import velocity_limit
+    s = scene(initial__flow="rest", initial__noise=0.0, initial__amplitude=0.0,
+              initial__velocity=[0.45, 0.0])
+    with pytest.raises(SceneError, match="initial.velocity.*von Neumann"):
+        enforce(s, lbm.preflight(s))
+    s = scene(initial__flow="rest", initial__noise=0.0, initial__amplitude=0.0,
+              initial__velocity=[0.2, 0.0])
+    notes = enforce(s, lbm.preflight(s))
+    assert any("Mach number 0.346" in n for n in notes), notes
+    assert velocity_limit(1 / 0.8, 1 / 0.8, 10, 12) > 0.2
+
+
+def test_divergence_stops_the_run_with_a_clear_status():
+    """Beyond the limit with --unsafe: the guard raises Diverged, the runner reports it."""
+    s = scene(initial__flow="rest", initial__noise=1e-3, initial__amplitude=0.0, initial__velocity=[0.45, 0.0],
+              effects__collision__tau=0.501, time__steps=4000, time__check_every=50)
+    with pytest.raises(Diverged, match="max |u|"):
+        simulate(s, "reference", unsafe=True)
+    row = run_case(s, "reference")
+    assert row["status"] == "error" and "stability limit" in row["error"] and row.get("bad_input")
+
+
+def test_linear_stability_conserves_at_rest():
+    from reference.lbm_stability import growth
+    assert growth(1.9, 1.9, 0.0, 8, 8) == pytest.approx(1.0, abs=1e-12)
+    assert growth(1.9, 1.9, 0.5, 8, 8) > 1.0
+
+
+def test_channel_profile_function_for_other_methods():
+    from reference.lbm_channel import poiseuille_channel
+    out = poiseuille_channel(ny=8, tau=1.0)
+    assert out["u"].shape == (8,) and out["wall_s"] > 0
+    assert out["error"] == pytest.approx(1 / 3 / (8 ** 2 - 1), rel=1e-6)

@@ -1,0 +1,125 @@
+"""LBM pictures for the case pages: channel profiles against the analytic parabola and the BGK
+wall slip against its closed form (poiseuille), the linear Couette profile, the cavity
+centre-lines against Ghia et al. 1982, the stability map against the von Neumann limit."""
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from reference import lbm  # noqa: E402
+from ..analytic import SOLUTIONS, VALUES  # noqa: E402
+from ..analytic.lbm import ghia  # noqa: E402
+from ..observables.lbm import centre_lines  # noqa: E402
+from ..results import atomic_write  # noqa: E402
+from . import artifact  # noqa: E402
+
+
+def _save(fig, path):
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(path, buf.getvalue())
+    return path
+
+
+def _profiles(scene, out, runs, title):
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for label, sets in runs:
+        s = scene.override(sets)
+        traj = lbm.simulate(s)
+        u, ref = traj.fields["u"][-1, 0].mean(0), SOLUTIONS.get_fn(s.analytic["solution"])(s)
+        y = (np.arange(len(u)) + 0.5) / len(u)
+        ax.plot(u / np.abs(ref).max(), y, "o", ms=3, label=label)
+        ax2.plot((u - ref) / np.abs(ref).max(), y, "o-", ms=3, label=label)
+    ax.plot(ref / np.abs(ref).max(), y, "k-", lw=1, label="analytic")
+    ax.set(xlabel="u / u_max", ylabel="y / H", title=title)
+    ax2.set(xlabel="(u - u_analytic) / u_max", ylabel="y / H", title="error (a uniform slip)")
+    ax.legend(fontsize=8), ax2.legend(fontsize=8)
+    return _save(fig, out / "profiles.png")
+
+
+def _slip_vs_tau(scene, out, quick):
+    taus = np.linspace(0.55, 1.5, 5 if quick else 12)
+    meas = []
+    for tau in taus:
+        s = scene.override({"effects.collision.tau": float(tau)})
+        traj = lbm.simulate(s)
+        ref = SOLUTIONS.get_fn("poiseuille")(s)
+        meas.append(((traj.fields["u"][-1, 0].mean(0) - ref).mean() / np.abs(ref).max()))
+    tt = np.linspace(0.51, 1.55, 200)
+    theory = [VALUES.get_fn("poiseuille_slip")(scene.override({"effects.collision.tau": float(t)})) for t in tt]
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    ax.plot(tt, theory, "k-", label="(16 Lambda - 3)/(3 H^2), Lambda = (tau - 1/2)^2")
+    ax.plot(taus, meas, "o", label="BGK, measured")
+    ax.axvline(0.5 + np.sqrt(3) / 4, color="C2", lw=0.8, ls="--", label="tau = 1/2 + sqrt(3)/4")
+    ax.axhline(0, color="gray", lw=0.5)
+    ax.set(xlabel="tau", ylabel="u_slip / u_max", title=f"BGK wall slip, H = {lbm.Lattice(scene).ny}")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "slip_vs_tau.png")
+
+
+def _cavity(scene, out):
+    traj = lbm.simulate(scene)
+    lat = lbm.Lattice(scene)
+    y, ux, x, uy = centre_lines(traj, lat)
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    gy, gu = ghia("u")
+    gx, gv = ghia("v")
+    a.plot(ux / lat.u_top, y, "-", label=f"LBM {lat.nx}^2")
+    a.plot(gu, gy, "ks", ms=4, mfc="none", label="Ghia et al. 1982")
+    a.set(xlabel="u / U", ylabel="y", title="u on x = 1/2, Re = 100")
+    b.plot(x, uy / lat.u_top, "-", label=f"LBM {lat.nx}^2")
+    b.plot(gx, gv, "ks", ms=4, mfc="none", label="Ghia et al. 1982")
+    b.set(xlabel="x", ylabel="v / U", title="v on y = 1/2, Re = 100")
+    a.legend(fontsize=8), b.legend(fontsize=8)
+    return _save(fig, out / "centrelines.png")
+
+
+def _stability_map(scene, out, quick):
+    from reference.lbm_stability import velocity_limit
+    from reference.trajectory import Diverged
+    from ..observables import observe
+    lat = lbm.Lattice(scene)
+    tt = np.linspace(0.502, 1.2, 30)
+    theory = [velocity_limit(1 / t, 1 / t, lat.nx, lat.ny) for t in tt]
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.plot(tt, theory, "k-", label="von Neumann limit (same grid)")
+    taus = [0.51, 0.6, 0.8, 1.0] if quick else [0.505, 0.51, 0.55, 0.6, 0.7, 0.8, 1.0, 1.2]
+    for tau in taus:
+        for U in np.linspace(0.05, 0.5, 6 if quick else 10):
+            s = scene.override({"effects.collision.tau": tau, "initial.velocity": [float(U), 0.0]})
+            try:
+                ok = observe("perturbation_growth", lbm.simulate(s), s) <= 10
+            except Diverged:
+                ok = False
+            ax.plot(tau, U, "o" if ok else "x", color="C0" if ok else "C3", ms=5)
+    ax.plot([], [], "o", color="C0", label="stable (growth <= 10 in 3000 steps)")
+    ax.plot([], [], "x", color="C3", label="unstable")
+    ax.axhline(0.3 * np.sqrt(1 / 3), color="gray", ls=":", lw=0.8, label="Mach 0.3")
+    ax.set(xlabel="tau", ylabel="uniform flow speed U", title="BGK D2Q9 stability map, 16 x 16 periodic")
+    ax.legend(fontsize=8)
+    return _save(fig, out / "stability_map.png")
+
+
+@artifact("lbm")
+def lbm_artifacts(scene, out):
+    name = scene.id.split(".", 1)[1]
+    if name == "poiseuille":
+        runs = [("BGK tau = 0.6", {"effects.collision.tau": 0.6}), ("BGK tau = 1", {}),
+                ("BGK tau = 1.5", {"effects.collision.tau": 1.5}),
+                ("TRT tau = 1.5, Lambda = 3/16", {"effects.collision.model": "trt", "effects.collision.tau": 1.5})]
+        return [("Poiseuille profiles against the parabola", _profiles(scene, out, runs, "Poiseuille, H = 16")),
+                ("BGK wall slip against its closed form", _slip_vs_tau(scene, out, True))]
+    if name == "couette":
+        return [("Couette profile", _profiles(scene, out, [("BGK tau = 0.8", {})], "Couette, H = 16"))]
+    if name == "cavity":
+        return [("Cavity centre-lines against Ghia et al. 1982", _cavity(scene, out))]
+    if name == "stability":
+        return [("Stability map against the von Neumann limit", _stability_map(scene, out, True))]
+    return []
