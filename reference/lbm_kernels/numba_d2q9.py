@@ -21,52 +21,132 @@ WT = W.copy()
 OP = OPP.astype(np.int64)
 
 
+@nb.njit(cache=True, fastmath=True)
+def _collide_node(f, x, y, wp, wm, Fx, Fy):
+    """TRT + Guo collision of node (x, y), unrolled (as reference.lbm.collide):
+    returns rho and the 9 post-collision populations."""
+    f0 = f[0, x, y]
+    f1 = f[1, x, y]
+    f2 = f[2, x, y]
+    f3 = f[3, x, y]
+    f4 = f[4, x, y]
+    f5 = f[5, x, y]
+    f6 = f[6, x, y]
+    f7 = f[7, x, y]
+    f8 = f[8, x, y]
+    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+    ux = (f1 - f3 + f5 - f6 - f7 + f8 + 0.5 * Fx) / rho
+    uy = (f2 - f4 + f5 + f6 - f7 - f8 + 0.5 * Fy) / rho
+    usq = 1.5 * (ux * ux + uy * uy)
+    uf = ux * Fx + uy * Fy
+    cu0 = 0.0
+    cf0 = 0.0
+    n0 = f0 - (4.0 / 9.0) * rho * (1.0 + 3.0 * cu0 + 4.5 * cu0 * cu0 - usq)
+    s0 = (4.0 / 9.0) * (3.0 * (cf0 - uf) + 9.0 * cu0 * cf0)
+    cu1 = ux
+    cf1 = Fx
+    n1 = f1 - (1.0 / 9.0) * rho * (1.0 + 3.0 * cu1 + 4.5 * cu1 * cu1 - usq)
+    s1 = (1.0 / 9.0) * (3.0 * (cf1 - uf) + 9.0 * cu1 * cf1)
+    cu2 = uy
+    cf2 = Fy
+    n2 = f2 - (1.0 / 9.0) * rho * (1.0 + 3.0 * cu2 + 4.5 * cu2 * cu2 - usq)
+    s2 = (1.0 / 9.0) * (3.0 * (cf2 - uf) + 9.0 * cu2 * cf2)
+    cu3 = -ux
+    cf3 = -Fx
+    n3 = f3 - (1.0 / 9.0) * rho * (1.0 + 3.0 * cu3 + 4.5 * cu3 * cu3 - usq)
+    s3 = (1.0 / 9.0) * (3.0 * (cf3 - uf) + 9.0 * cu3 * cf3)
+    cu4 = -uy
+    cf4 = -Fy
+    n4 = f4 - (1.0 / 9.0) * rho * (1.0 + 3.0 * cu4 + 4.5 * cu4 * cu4 - usq)
+    s4 = (1.0 / 9.0) * (3.0 * (cf4 - uf) + 9.0 * cu4 * cf4)
+    cu5 = ux + uy
+    cf5 = Fx + Fy
+    n5 = f5 - (1.0 / 36.0) * rho * (1.0 + 3.0 * cu5 + 4.5 * cu5 * cu5 - usq)
+    s5 = (1.0 / 36.0) * (3.0 * (cf5 - uf) + 9.0 * cu5 * cf5)
+    cu6 = -ux + uy
+    cf6 = -Fx + Fy
+    n6 = f6 - (1.0 / 36.0) * rho * (1.0 + 3.0 * cu6 + 4.5 * cu6 * cu6 - usq)
+    s6 = (1.0 / 36.0) * (3.0 * (cf6 - uf) + 9.0 * cu6 * cf6)
+    cu7 = -ux - uy
+    cf7 = -Fx - Fy
+    n7 = f7 - (1.0 / 36.0) * rho * (1.0 + 3.0 * cu7 + 4.5 * cu7 * cu7 - usq)
+    s7 = (1.0 / 36.0) * (3.0 * (cf7 - uf) + 9.0 * cu7 * cf7)
+    cu8 = ux - uy
+    cf8 = Fx - Fy
+    n8 = f8 - (1.0 / 36.0) * rho * (1.0 + 3.0 * cu8 + 4.5 * cu8 * cu8 - usq)
+    s8 = (1.0 / 36.0) * (3.0 * (cf8 - uf) + 9.0 * cu8 * cf8)
+    hp = 0.5 * wp
+    hm = 0.5 * wm
+    gp = 0.5 * (1.0 - 0.5 * wp)
+    gm = 0.5 * (1.0 - 0.5 * wm)
+    o0 = f0 - hp * (n0 + n0) - hm * (n0 - n0) + gp * (s0 + s0) + gm * (s0 - s0)
+    o1 = f1 - hp * (n1 + n3) - hm * (n1 - n3) + gp * (s1 + s3) + gm * (s1 - s3)
+    o2 = f2 - hp * (n2 + n4) - hm * (n2 - n4) + gp * (s2 + s4) + gm * (s2 - s4)
+    o3 = f3 - hp * (n3 + n1) - hm * (n3 - n1) + gp * (s3 + s1) + gm * (s3 - s1)
+    o4 = f4 - hp * (n4 + n2) - hm * (n4 - n2) + gp * (s4 + s2) + gm * (s4 - s2)
+    o5 = f5 - hp * (n5 + n7) - hm * (n5 - n7) + gp * (s5 + s7) + gm * (s5 - s7)
+    o6 = f6 - hp * (n6 + n8) - hm * (n6 - n8) + gp * (s6 + s8) + gm * (s6 - s8)
+    o7 = f7 - hp * (n7 + n5) - hm * (n7 - n5) + gp * (s7 + s5) + gm * (s7 - s5)
+    o8 = f8 - hp * (n8 + n6) - hm * (n8 - n6) + gp * (s8 + s6) + gm * (s8 - s6)
+    return rho, (o0, o1, o2, o3, o4, o5, o6, o7, o8)
+
+
+@nb.njit(cache=True, fastmath=True)
+def _push_interior(g, x, y, o):
+    """Stream an interior node's populations to x + c_a (no wrap, no wall)."""
+    g[0, x, y] = o[0]
+    g[1, x + 1, y] = o[1]
+    g[2, x, y + 1] = o[2]
+    g[3, x - 1, y] = o[3]
+    g[4, x, y - 1] = o[4]
+    g[5, x + 1, y + 1] = o[5]
+    g[6, x - 1, y + 1] = o[6]
+    g[7, x - 1, y - 1] = o[7]
+    g[8, x + 1, y - 1] = o[8]
+
+
+@nb.njit(cache=True, fastmath=True)
+def _push_boundary(g, x, y, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom):
+    """Stream a node next to the domain edge: across a wall, bounce back into the node with the
+    moving-wall term (top and bottom walls own the corners); otherwise wrap periodically."""
+    for a in range(9):
+        xd = x + CX[a]
+        yd = y + CY[a]
+        if walls_y and (yd < 0 or yd >= ny):
+            uw = u_bottom if yd < 0 else u_top
+            g[OP[a], x, y] = o[a] + 6 * WT[OP[a]] * rho * CX[OP[a]] * uw
+        elif walls_x and (xd < 0 or xd >= nx):
+            g[OP[a], x, y] = o[a]
+        else:
+            if xd < 0:
+                xd += nx
+            elif xd >= nx:
+                xd -= nx
+            if yd < 0:
+                yd += ny
+            elif yd >= ny:
+                yd -= ny
+            g[a, xd, yd] = o[a]
+
+
 def _collide_stream(f, g, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
-    """g <- stream(collide(f)); f, g (9, nx, ny) float64. Returns nothing."""
+    """g <- stream(collide(f)); f, g (9, nx, ny) float64, ny >= 2. Interior rows take the
+    branch-free path, the edges the wall/wrap path."""
     nx, ny = f.shape[1], f.shape[2]
     for x in nb.prange(nx):
-        fl = np.empty(9)
-        fs = np.empty(9)
-        neq = np.empty(9)
-        src = np.empty(9)
-        for y in range(ny):
-            rho = 0.0
-            jx = 0.0
-            jy = 0.0
-            for a in range(9):
-                v = f[a, x, y]
-                fl[a] = v
-                rho += v
-                jx += CX[a] * v
-                jy += CY[a] * v
-            ux = (jx + 0.5 * Fx) / rho
-            uy = (jy + 0.5 * Fy) / rho
-            usq = ux * ux + uy * uy
-            uf = ux * Fx + uy * Fy
-            # non-equilibrium part and Guo source, then even/odd split
-            for a in range(9):
-                cu = CX[a] * ux + CY[a] * uy
-                feq = WT[a] * rho * (1 + 3 * cu + 4.5 * cu * cu - 1.5 * usq)
-                neq[a] = fl[a] - feq
-                cf = CX[a] * Fx + CY[a] * Fy
-                src[a] = WT[a] * (3 * (cf - uf) + 9 * cu * cf)
-            for a in range(9):
-                b = OP[a]
-                even = 0.5 * (neq[a] + neq[b])
-                odd = 0.5 * (neq[a] - neq[b])
-                se = 0.5 * (src[a] + src[b])
-                so = 0.5 * (src[a] - src[b])
-                fs[a] = fl[a] - wp * even - wm * odd + (1 - wp / 2) * se + (1 - wm / 2) * so
-            for a in range(9):
-                xd = x + CX[a]
-                yd = y + CY[a]
-                if walls_y and (yd < 0 or yd >= ny):
-                    uw = u_bottom if yd < 0 else u_top
-                    g[OP[a], x, y] = fs[a] + 6 * WT[OP[a]] * rho * CX[OP[a]] * uw
-                elif walls_x and (xd < 0 or xd >= nx):
-                    g[OP[a], x, y] = fs[a]
-                else:
-                    g[a, xd % nx, yd % ny] = fs[a]
+        edge = x == 0 or x == nx - 1
+        rho, o = _collide_node(f, x, 0, wp, wm, Fx, Fy)
+        _push_boundary(g, x, 0, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom)
+        if edge:
+            for y in range(1, ny - 1):
+                rho, o = _collide_node(f, x, y, wp, wm, Fx, Fy)
+                _push_boundary(g, x, y, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom)
+        else:
+            for y in range(1, ny - 1):
+                rho, o = _collide_node(f, x, y, wp, wm, Fx, Fy)
+                _push_interior(g, x, y, o)
+        rho, o = _collide_node(f, x, ny - 1, wp, wm, Fx, Fy)
+        _push_boundary(g, x, ny - 1, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom)
 
 
 def _run(kernel):
@@ -79,55 +159,69 @@ def _run(kernel):
     return nb.njit(cache=True)(run)
 
 
-collide_stream = nb.njit(parallel=True, cache=True)(_collide_stream)
-collide_stream_serial = nb.njit(cache=True)(_collide_stream)
+collide_stream = nb.njit(parallel=True, cache=True, fastmath=True)(_collide_stream)
+collide_stream_serial = nb.njit(cache=True, fastmath=True)(_collide_stream)
 run_parallel = _run(collide_stream)
 run_serial = _run(collide_stream_serial)
 PARALLEL_CELLS = 128 * 128  # below this a parallel region costs more than it saves
+
+
+@nb.njit(inline="always", fastmath=True)
+def _bgk_node(f, g, x, xm, xp, y, ym, yp, omega):
+    f0 = f[0, x, y]
+    f1 = f[1, xm, y]
+    f2 = f[2, x, ym]
+    f3 = f[3, xp, y]
+    f4 = f[4, x, yp]
+    f5 = f[5, xm, ym]
+    f6 = f[6, xp, ym]
+    f7 = f[7, xp, yp]
+    f8 = f[8, xm, yp]
+    rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+    ir = 1.0 / rho
+    ux = (f1 - f3 + f5 - f6 - f7 + f8) * ir
+    uy = (f2 - f4 + f5 + f6 - f7 - f8) * ir
+    u2 = 1.5 * (ux * ux + uy * uy)
+    w0 = omega * rho
+    a = w0 * (4.0 / 9.0)
+    b = w0 * (1.0 / 9.0)
+    d = w0 * (1.0 / 36.0)
+    k = 1.0 - omega
+    g[0, x, y] = k * f0 + a * (1 - u2)
+    g[1, x, y] = k * f1 + b * (1 + 3 * ux + 4.5 * ux * ux - u2)
+    g[2, x, y] = k * f2 + b * (1 + 3 * uy + 4.5 * uy * uy - u2)
+    g[3, x, y] = k * f3 + b * (1 - 3 * ux + 4.5 * ux * ux - u2)
+    g[4, x, y] = k * f4 + b * (1 - 3 * uy + 4.5 * uy * uy - u2)
+    s = ux + uy
+    t = uy - ux
+    g[5, x, y] = k * f5 + d * (1 + 3 * s + 4.5 * s * s - u2)
+    g[6, x, y] = k * f6 + d * (1 + 3 * t + 4.5 * t * t - u2)
+    g[7, x, y] = k * f7 + d * (1 - 3 * s + 4.5 * s * s - u2)
+    g[8, x, y] = k * f8 + d * (1 - 3 * t + 4.5 * t * t - u2)
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
 def periodic_bgk(f, g, omega):
     """Periodic D2Q9 BGK without force, written for speed (the benchmark's kernel): pull the
     populations from x - c_a, collide, store; g <- collide(stream(f)) in pull form, which equals
-    stream(collide(.)) shifted by half a step."""
+    stream(collide(.)) shifted by half a step. The interior rows in y are branch-free (SIMD)."""
     nx, ny = f.shape[1], f.shape[2]
     for x in nb.prange(nx):
-        xm = (x - 1) % nx
-        xp = (x + 1) % nx
-        for y in range(ny):
-            ym = y - 1 if y > 0 else ny - 1
-            yp = y + 1 if y < ny - 1 else 0
-            f0 = f[0, x, y]
-            f1 = f[1, xm, y]
-            f2 = f[2, x, ym]
-            f3 = f[3, xp, y]
-            f4 = f[4, x, yp]
-            f5 = f[5, xm, ym]
-            f6 = f[6, xp, ym]
-            f7 = f[7, xp, yp]
-            f8 = f[8, xm, yp]
-            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
-            ir = 1.0 / rho
-            ux = (f1 - f3 + f5 - f6 - f7 + f8) * ir
-            uy = (f2 - f4 + f5 + f6 - f7 - f8) * ir
-            u2 = 1.5 * (ux * ux + uy * uy)
-            w0 = omega * rho
-            a = w0 * (4.0 / 9.0)
-            b = w0 * (1.0 / 9.0)
-            d = w0 * (1.0 / 36.0)
-            k = 1.0 - omega
-            g[0, x, y] = k * f0 + a * (1 - u2)
-            g[1, x, y] = k * f1 + b * (1 + 3 * ux + 4.5 * ux * ux - u2)
-            g[2, x, y] = k * f2 + b * (1 + 3 * uy + 4.5 * uy * uy - u2)
-            g[3, x, y] = k * f3 + b * (1 - 3 * ux + 4.5 * ux * ux - u2)
-            g[4, x, y] = k * f4 + b * (1 - 3 * uy + 4.5 * uy * uy - u2)
-            s = ux + uy
-            t = uy - ux
-            g[5, x, y] = k * f5 + d * (1 + 3 * s + 4.5 * s * s - u2)
-            g[6, x, y] = k * f6 + d * (1 + 3 * t + 4.5 * t * t - u2)
-            g[7, x, y] = k * f7 + d * (1 - 3 * s + 4.5 * s * s - u2)
-            g[8, x, y] = k * f8 + d * (1 - 3 * t + 4.5 * t * t - u2)
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        _bgk_node(f, g, x, xm, xp, 0, ny - 1, 1, omega)
+        for y in range(1, ny - 1):
+            _bgk_node(f, g, x, xm, xp, y, y - 1, y + 1, omega)
+        _bgk_node(f, g, x, xm, xp, ny - 1, ny - 2, 0, omega)
+
+
+@nb.njit(cache=True)
+def run_periodic_bgk(f, g, n, omega):
+    """n steps of periodic_bgk with buffer swaps; returns the current buffer."""
+    for _ in range(n):
+        periodic_bgk(f, g, omega)
+        f, g = g, f
+    return f
 
 
 def stepper(lat):

@@ -72,12 +72,7 @@ def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> floa
     else:
         n = steps_for(size * size)
 
-        def run():
-            a, b = f, g
-            for _ in range(n):
-                k.periodic_bgk(a, b, 1 / 0.6)
-                a, b = b, a
-        t = _median_time(run, repeats)
+        t = _median_time(lambda: k.run_periodic_bgk(f, g, n, 1 / 0.6), repeats)
     return size * size * n / t / 1e6
 
 
