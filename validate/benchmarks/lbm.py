@@ -17,19 +17,26 @@ from . import benchmark
 BYTES_PER_CELL = 144
 
 
+BEST = {}  # "last": the fastest repeat of the latest _median_time call
+
+
 def _median_time(fn, repeats):
+    """Median wall time of `repeats` calls after one warm-up; the fastest is kept in BEST["last"]."""
     fn()  # warm-up
     walls = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         walls.append(time.perf_counter() - t0)
+    BEST["last"] = float(np.min(walls))
     return float(np.median(walls))
 
 
 def triad_bandwidth(threads: int, n: int, repeats: int = 5) -> float:
     """STREAM-triad bandwidth (B/s) on `threads` numba threads, arrays of n doubles."""
     import numba as nb
+
+    import reference.lbm_kernels.numba_d2q9  # noqa: F401  (sets the threading layer first)
 
     @nb.njit(parallel=True, cache=False)
     def triad(a, b, c, s):
@@ -73,7 +80,7 @@ def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> floa
         n = steps_for(size * size)
 
         t = _median_time(lambda: k.run_periodic_bgk(f, g, n, 1 / 0.6), repeats)
-    return size * size * n / t / 1e6
+    return size * size * n / t / 1e6, size * size * n / BEST["last"] / 1e6
 
 
 def lbmpy_mlups_child(sizes, variants, repeats) -> list:
@@ -92,7 +99,7 @@ def lbmpy_mlups_child(sizes, variants, repeats) -> list:
                                         config=kernel_config(threads, avx), name=f"b{size}")
             n = steps_for(size * size)
             t = _median_time(lambda: step.run(n), repeats)
-            out.append((size, name, threads, size * size * n / t / 1e6))
+            out.append((size, name, threads, size * size * n / t / 1e6, size * size * n / BEST["last"] / 1e6))
     return out
 
 
@@ -106,7 +113,7 @@ def has_avx512() -> bool:
 @benchmark("lbm_mlups", "LBM D2Q9 BGK, periodic: MLUPS of the reference and lbmpy beside the roofline")
 def mlups(quick: bool) -> dict:
     sizes = [64, 128] if quick else [256, 1024]
-    repeats = 1 if quick else 3
+    repeats = 1 if quick else 5
     cores = min(2, os.cpu_count() or 1)
     thread_counts = sorted({1, cores})
     rows, notes = [], []
@@ -116,13 +123,14 @@ def mlups(quick: bool) -> dict:
         roof[t] = bw / BYTES_PER_CELL / 1e6
         for size in sizes:
             rows.append(dict(size=size, engine="roofline", variant=f"triad {bw / 1e9:.1f} GB/s / 144 B",
-                             threads=t, mlups=roof[t]))
+                             threads=t, mlups=roof[t], best_mlups=None))
     for size in sizes:
         for t in thread_counts:
             variants = ["numba-periodic", "numba-general"] + (["numpy"] if t == 1 else [])
             for v in variants:
-                rows.append(dict(size=size, engine="reference", variant=v, threads=t,
-                                 mlups=reference_mlups(size, t, v, repeats)))
+                med, best = reference_mlups(size, t, v, repeats)
+                rows.append(dict(size=size, engine="reference", variant=v, threads=t, mlups=med,
+                                 best_mlups=best))
     from validate.adapters.lbmpy_engine import _supports
     from validate.adapters.child import EngineError, run_isolated
     reason = None
@@ -140,8 +148,10 @@ def mlups(quick: bool) -> dict:
             if cores > 1:
                 variants.append(("AVX-512 + OpenMP", cores, True))
         try:
-            for size, name, t, m in run_isolated(lbmpy_mlups_child, sizes, variants, repeats, timeout=900):
-                rows.append(dict(size=size, engine="lbmpy", variant=name, threads=t, mlups=m))
+            for size, name, t, m, best in run_isolated(lbmpy_mlups_child, sizes, variants, repeats,
+                                                       timeout=900):
+                rows.append(dict(size=size, engine="lbmpy", variant=name, threads=t, mlups=m,
+                                 best_mlups=best))
         except EngineError as e:
             notes.append(f"lbmpy: n/a ({e})")
     else:
@@ -151,10 +161,15 @@ def mlups(quick: bool) -> dict:
         best = [q["mlups"] for q in rows if q["engine"] == "lbmpy" and q["size"] == r["size"]
                 and q["threads"] == r["threads"]]
         r["vs_best_lbmpy"] = r["mlups"] / max(best) if best else None
+    import numba
+    notes.append(f"numba {numba.__version__}, threading layer {numba.threading_layer()}.")
     notes.append("MLUPS = cells x steps / median wall time; roofline = triad bandwidth / 144 B per cell "
                  "(9 doubles read + 9 written), measured in this run on the same threads.")
     notes.append("numba-periodic: the fused pull-form BGK kernel (tested against the numpy "
                  "specification to round-off); numba-general: the engine's collide-stream kernel "
                  "(walls, force, TRT); numpy: the readable specification (np.roll).")
-    return dict(columns=["size", "engine", "variant", "threads", "mlups", "of_roofline", "vs_best_lbmpy"],
+    notes.append("mlups: median of the repeats; best_mlups: the fastest repeat (the machine is shared, "
+                 "so bursts of other load hit single rows); of_roofline and vs_best_lbmpy use the medians.")
+    return dict(columns=["size", "engine", "variant", "threads", "mlups", "best_mlups", "of_roofline",
+                         "vs_best_lbmpy"],
                 rows=rows, notes=notes)
