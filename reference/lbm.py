@@ -327,8 +327,8 @@ def preflight(scene) -> list[Limit]:
     lbm_stability) and warned above Mach 0.3 (compressibility error ~ Ma^2)."""
     lat = Lattice(scene)
     tau = 1.0 / lat.omega_plus
-    limits = [LowerLimit("effects.collision.tau", tau, 0.5,
-                         "the relaxation time must exceed 1/2: nu = c_s^2 (tau - 1/2) > 0 (eq. 10.42)")]
+    limits = [Limit("effects.collision.tau", tau, 0.5,
+                    "the relaxation time must exceed 1/2: nu = c_s^2 (tau - 1/2) > 0 (eq. 10.42)", lower=True)]
     if tau <= 0.5:
         return limits
     speed, key = max_speed_estimate(scene, lat)
@@ -344,10 +344,3 @@ def preflight(scene) -> list[Limit]:
                             "errors ~ Ma^2 exceed 9%"))
     return limits
 
-
-class LowerLimit(Limit):
-    """A limit key > bound (refused at or below the bound)."""
-
-    @property
-    def violated(self) -> bool:
-        return self.value <= self.bound

@@ -125,3 +125,20 @@ def test_divergence_detected_not_carried_as_nan():
 def test_fit_order_exact_power_law():
     p, pair = fit_order([0.1, 0.05, 0.025], [3e-2, 7.5e-3, 1.875e-3])
     assert p == pytest.approx(2.0) and pair == pytest.approx([2.0, 2.0])
+
+
+def test_lower_limit_is_refused_at_or_below_with_its_wording():
+    from reference.preflight import Limit
+    s = cases.load("mass_spring.chain")
+    lim = Limit("effects.collision.tau", 0.5, 0.5, "tau must exceed 1/2", lower=True)
+    assert lim.violated and not Limit("k", 0.6, 0.5, "", lower=True).violated
+    with pytest.raises(SceneError, match="is at or below the stability limit 0.5"):
+        enforce(s, [lim])
+
+
+def test_checks_may_override_with_tables():
+    from validate.runner import run_case
+    s = cases.load("mass_spring.harmonic", {"expect.0.set": {"effects.tether": {"model": "linear", "k": 4.0},
+                                                             "time.t_end": 6.0}})
+    row = run_case(s, "reference")
+    assert row["status"] == "pass", row

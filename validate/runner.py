@@ -6,6 +6,7 @@ import time
 import traceback
 
 from reference.preflight import enforce
+from reference.scene import thaw
 from reference.schema import SceneError
 from reference.trajectory import Diverged
 from . import adapters
@@ -49,7 +50,7 @@ def run_case(scene, engine: str, unsafe: bool = False) -> dict:
         groups: dict[str, list] = {}
         for e in scene.expect:
             if e["engines"] is None or engine in e["engines"]:
-                groups.setdefault(json.dumps(dict(e["set"]), sort_keys=True), []).append(e)
+                groups.setdefault(json.dumps(thaw(e["set"]), sort_keys=True), []).append(e)
         if not groups:  # a case without checks still runs: its metrics are the result
             groups[json.dumps({})] = []
         for key, specs in groups.items():
