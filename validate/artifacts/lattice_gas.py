@@ -16,6 +16,7 @@ from reference import lattice_gas as lg
 from ..analytic import lattice_gas as an
 from ..observables import lattice_gas as ob
 from . import artifact
+from ..report.figures import save_png as _save
 
 
 def _plt():
@@ -25,15 +26,6 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
-
-
-def _save(fig, path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.stem + ".tmp" + path.suffix)
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
-    os.replace(tmp, path)
-    _plt().close(fig)
-    return path
 
 
 def _csv(path: Path, header, rows):

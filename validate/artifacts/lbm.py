@@ -3,7 +3,6 @@ wall slip against its closed form (poiseuille), the linear Couette profile, the 
 centre-lines against Ghia et al. 1982, the stability map against the von Neumann limit."""
 from __future__ import annotations
 
-import io
 
 import matplotlib
 
@@ -15,17 +14,8 @@ from reference import lbm  # noqa: E402
 from ..analytic import SOLUTIONS, VALUES  # noqa: E402
 from ..analytic.lbm import ghia  # noqa: E402
 from ..observables.lbm import centre_lines  # noqa: E402
-from ..results import atomic_write  # noqa: E402
 from . import artifact  # noqa: E402
-
-
-def _save(fig, path):
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(path, buf.getvalue())
-    return path
+from ..report.figures import save_png as _save
 
 
 def _profiles(scene, out, runs, title):

@@ -2,7 +2,6 @@
 of the integrators, and the chain's measured dispersion against w = 2 sqrt(k/m) |sin(qa/2)|."""
 from __future__ import annotations
 
-import io
 import json
 
 import matplotlib
@@ -14,16 +13,8 @@ import numpy as np  # noqa: E402
 from reference import mass_spring as ms  # noqa: E402
 from ..analytic import SOLUTIONS  # noqa: E402
 from ..observables import observe  # noqa: E402
-from ..results import atomic_write  # noqa: E402
 from . import artifact  # noqa: E402
-
-
-def _save(fig, path):
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-    return path
+from ..report.figures import save_png as _save  # noqa: E402
 
 
 def _trajectory(scene, out):

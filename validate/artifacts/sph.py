@@ -3,7 +3,6 @@ dam-break front against Martin & Moyce (reference, LAMMPS, PySPH on one figure) 
 the flow, hydrostatic pressure against depth, Taylor-Green decay, kernel shapes."""
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -17,16 +16,8 @@ from reference.sph_kernels import KERNELS  # noqa: E402
 from ..analytic import SOLUTIONS  # noqa: E402
 from ..analytic import sph as an  # noqa: E402
 from ..observables import sph as obs  # noqa: E402
-from ..results import atomic_write  # noqa: E402
 from . import artifact  # noqa: E402
-
-
-def _save(fig, path: Path):
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write(path, buf.getvalue())
-    return path
+from ..report.figures import save_png
 
 
 def _profiles(scene, tr, out):
@@ -42,7 +33,7 @@ def _profiles(scene, tr, out):
     ax.set_ylabel("v_x / v_scale")
     ax.set_title(f"{scene.title}\nlines: series (Morris, Fox & Zhu 1997)", fontsize=9)
     ax.legend(fontsize=7)
-    return [("velocity profiles against the series", _save(fig, out / "profiles.png"))]
+    return [("velocity profiles against the series", save_png(fig, out / "profiles.png"))]
 
 
 def _particles(ax, x, c, walls=None, label="", cmap="viridis"):
@@ -79,14 +70,14 @@ def _dam_break(scene, tr, out):
     ax.set_ylabel("Z = x_front / a")
     ax.legend(fontsize=7)
     ax.set_title("dam-break surge front", fontsize=9)
-    items.append(("surge front against Martin & Moyce 1952", _save(fig, out / "front.png")))
+    items.append(("surge front against Martin & Moyce 1952", save_png(fig, out / "front.png")))
     ks = [0, len(tr.t) // 3, 2 * len(tr.t) // 3, len(tr.t) - 1]
     fig, axs = plt.subplots(len(ks), 1, figsize=(7, 2.0 * len(ks)))
     for ax, k in zip(axs, ks):
         sc = _particles(ax, tr.x[k], tr.fields["p"][k], tr.meta["walls"], f"t = {tr.t[k]:.3g} s (pressure, Pa)")
         fig.colorbar(sc, ax=ax, shrink=0.8)
     fig.tight_layout()
-    items.append(("the flow (pressure), reference", _save(fig, out / "flow.png")))
+    items.append(("the flow (pressure), reference", save_png(fig, out / "flow.png")))
     return items
 
 
@@ -101,7 +92,7 @@ def _hydrostatic(scene, tr, out):
     axs[0].legend(fontsize=7)
     sc = _particles(axs[1], tr.x[-1], np.sqrt((tr.v[-1] ** 2).sum(-1)), tr.meta["walls"], "|v| at t_end, m/s")
     fig.colorbar(sc, ax=axs[1])
-    return [("pressure against depth; spurious velocity", _save(fig, out / "hydrostatic.png"))]
+    return [("pressure against depth; spurious velocity", save_png(fig, out / "hydrostatic.png"))]
 
 
 def _taylor_green(scene, tr, out):
@@ -113,7 +104,7 @@ def _taylor_green(scene, tr, out):
     axs[0].set_ylabel("KE / KE0")
     axs[0].legend(fontsize=7)
     _particles(axs[1], tr.x[-1], np.sqrt((tr.v[-1] ** 2).sum(-1)), None, "|v| at t_end")
-    return [("kinetic energy decay and the vortex", _save(fig, out / "taylor_green.png"))]
+    return [("kinetic energy decay and the vortex", save_png(fig, out / "taylor_green.png"))]
 
 
 def _kernels(out):
@@ -127,7 +118,7 @@ def _kernels(out):
     ax.set_xlabel("r (support 2)")
     ax.set_ylabel("W (2D, normalised)")
     ax.legend(fontsize=7)
-    return [("2D kernels, supports scaled alike", _save(fig, out / "kernels.png"))]
+    return [("2D kernels, supports scaled alike", save_png(fig, out / "kernels.png"))]
 
 
 @artifact("sph")
@@ -148,4 +139,4 @@ def sph_artifacts(scene, out: Path):
     fig, ax = plt.subplots(figsize=(4.5, 4))
     sc = _particles(ax, tr.x[-1], np.sqrt((tr.v[-1] ** 2).sum(-1)), None, "|v| at t_end, m/s")
     fig.colorbar(sc, ax=ax)
-    return [("particles at t_end", _save(fig, out / "particles.png"))]
+    return [("particles at t_end", save_png(fig, out / "particles.png"))]

@@ -13,11 +13,16 @@ import numpy as np  # noqa: E402
 from ..results import atomic_write  # noqa: E402
 
 
-def _save(fig, path):
+def save_png(fig, path, dpi=110):
+    """Render `fig` to PNG, close it, and write it atomically to `path`; returns the path."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     atomic_write(path, buf.getvalue())
+    return path
+
+
+_save = save_png
 
 
 def _triangle(ax, x, y, order, color):
