@@ -31,3 +31,19 @@ def test_report_progress_lines_when_not_a_terminal(tmp_path):
     assert p.returncode == 0, p.stderr
     assert "[1/1] mass_spring.damped: pass" in p.stderr
     assert "\r" not in p.stderr, "no progress bar when stderr is not a terminal"
+
+
+def test_measurements_of_an_engine_that_is_not_installed_are_n_a(monkeypatch):
+    """A peer that is missing makes its convergence and work-precision rows n/a with the reason."""
+    from validate import adapters, cases
+    from validate.convergence import converge
+    from validate.workprecision import workprecision
+
+    ref = adapters.get("reference")
+    monkeypatch.setitem(adapters.ENGINES, "absent", adapters.Adapter("absent", lambda s: "not installed here",
+                                                                    ref.run))
+    s = cases.load("mass_spring.harmonic", quick=True)
+    rows = workprecision(s, engines=["absent", "reference"])
+    assert rows[0] == dict(case=s.id, engine="absent", series=None, status="n/a", reason="not installed here")
+    assert all("median_s" in r for r in rows[1:])
+    assert {r["status"] for r in converge(s, "absent")} == {"n/a"}

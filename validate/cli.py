@@ -125,7 +125,12 @@ def cmd_run(args) -> int:
 def _measure(args, fn, kind, human) -> int:
     scene = cases.load(args.case, _sets(args), args.quick)
     rows = fn(scene)
-    _emit(rows, args.json, human)
+
+    def line(r):
+        if r.get("status") == "n/a":
+            return f"N/A   {r['case']} [{r['engine']}]: {r['reason']}"
+        return human(r)
+    _emit(rows, args.json, line)
     Store(args.store).record([dict(r, kind=kind) for r in rows], kind)
     return 0 if all(r.get("passed", True) for r in rows) else 1
 

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import adapters
 from .observables import observe
 from .runner import simulate
 
@@ -20,6 +21,10 @@ def converge(scene, engine: str = "reference", unsafe: bool = False) -> list[dic
     pairwise_orders, expected_order, passed (|p - p_expected| <= tolerance and the finest
     error <= max_error)."""
     rows = []
+    reason = adapters.get(engine).supports(scene) if scene.convergence else None
+    if reason:
+        return [dict(case=scene.id, engine=engine, name=s["name"] or s["quantity"], status="n/a",
+                     reason=reason) for s in scene.convergence]
     for study in scene.convergence:
         base = scene.override(dict(study["set"]))
         errors = []

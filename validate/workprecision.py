@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from . import adapters
 from .observables import observe
 from .runner import simulate
 
@@ -19,6 +20,10 @@ def workprecision(scene, engines=None, unsafe: bool = False) -> list[dict]:
         return []
     rows = []
     for engine in engines or wp["engines"] or scene.engines:
+        reason = adapters.get(engine).supports(scene)
+        if reason:  # an engine that is not installed or cannot express the scene: n/a, said why
+            rows.append(dict(case=scene.id, engine=engine, series=None, status="n/a", reason=reason))
+            continue
         for series in wp["series"]:
             base = scene.override(dict(series["set"]))
             for value in wp["values"]:

@@ -225,7 +225,9 @@ def _case_page(out, scene, rows, store, run_id, env, quick):
         for r in krows:
             if r.get("status") == "error":
                 body.append(f"<p class='error'>error: {html.escape(r['message'])}</p>")
-        good = [r for r in krows if r.get("status") != "error"]
+            elif r.get("status") == "n/a":
+                body.append(f"<p class='note'>{html.escape(str(r['engine']))}: n/a &mdash; {html.escape(r['reason'])}</p>")
+        good = [r for r in krows if r.get("status") not in ("error", "n/a")]
         if not good:
             continue
         png = out / "figures" / f"{cid}-{kind}.png"
