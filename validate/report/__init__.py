@@ -34,7 +34,7 @@ th{background:#f2f4f8}td.num{text-align:right;font-variant-numeric:tabular-nums}
 img{max-width:100%;border:1px solid #e3e6ec;margin:.4rem 0}
 footer{margin-top:3rem;font-size:.78rem;color:#555;border-top:1px solid #dde;padding-top:.6rem}
 pre{background:#f6f7f9;padding:.6rem;overflow-x:auto;font-size:.8rem}
-.note{color:#555;font-size:.85rem}
+.note{color:#555;font-size:.85rem}.wide{overflow-x:auto}
 """
 
 
@@ -44,12 +44,12 @@ def _cls(status):
 
 def _fmt(x):
     if isinstance(x, float):
-        return f"{x:.4g}"
+        return "" if x != x else f"{x:.4g}"  # NaN: a column this row does not have
     return "" if x is None else html.escape(str(x))
 
 
 def _table(df: pd.DataFrame, status_col=None) -> str:
-    out = ["<table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns) + "</tr>"]
+    out = ["<div class='wide'><table><tr>" + "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns) + "</tr>"]
     for _, r in df.iterrows():
         cells = []
         for c in df.columns:
@@ -57,7 +57,7 @@ def _table(df: pd.DataFrame, status_col=None) -> str:
             cls = _cls(v) if c == status_col else ("num" if isinstance(v, (int, float)) else "")
             cells.append(f'<td class="{cls}">{_fmt(v)}</td>')
         out.append("<tr>" + "".join(cells) + "</tr>")
-    return "\n".join(out + ["</table>"])
+    return "\n".join(out + ["</table></div>"])
 
 
 def measure(scene, progress=None) -> list[dict]:
@@ -306,12 +306,13 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick):
             if r is None:
                 cells.append("<td></td>")
                 continue
-            err = _primary_error(r)
-            cells.append(f"<td class='{_cls(r['status'])}'>{r['status']}"
-                         f"{'' if err is None else f'<br><span class=note>error {err:.3g}</span>'}</td>")
+            first = (r.get("checks") or [None])[0]
+            what = "" if first is None or first["observed"] is None else \
+                f"<br><span class=note>{html.escape(first['quantity'][:40])}: {first['observed']:.4g}</span>"
+            cells.append(f"<td class='{_cls(r['status'])}'>{r['status']}{what}</td>")
             change = change or _change(store, r, run_id)
         conv = [r for r in crow if r["kind"] == "convergence" and "observed_order" in r]
-        cells.append("<td>" + "<br>".join(f"{html.escape(r['name'])}: {r['observed_order']:.2f}"
+        cells.append("<td>" + "<br>".join(f"{r['engine']}, {html.escape(r['name'])}: {r['observed_order']:.2f}"
                                           f" {'&#10003;' if r['passed'] else '&#10007;'}" for r in conv) + "</td>")
         stab = [r for r in crow if r["kind"] == "stability" and "theory" in r]
         cells.append("<td>" + "<br>".join(
