@@ -9,7 +9,8 @@ relaxation is toward equilibrium) or its two-relaxation-time (TRT) generalisatio
 Both conserve mass and momentum exactly, (10.40)-(10.41).
 
 Effects: [effects.collision] bgk | trt (required), [effects.force] guo (a uniform body force),
-[effects.walls] bounce_back (half-way bounce-back, moving walls). Absent walls = periodic.
+[effects.walls] bounce_back (half-way bounce-back, moving walls), [effects.pressure] zou_he
+(density inlet/outlet, reference.lbm_pressure). Absent walls = periodic.
 This module is the readable numpy SPECIFICATION; reference/lbm_kernels/numba_d2q9.py is the
 fused fast path, tested against it to round-off (tests/test_lbm_fast.py).
 
@@ -27,6 +28,7 @@ import time
 import numpy as np
 
 from . import effects as fx
+from . import lbm_pressure
 from .preflight import Limit
 from .schema import Field, SceneError, positive
 from .trajectory import Diverged, Trajectory
@@ -46,6 +48,9 @@ METHOD = fx.method(
             "dx": positive("lattice spacing as a fraction of the domain height H: ny = 1/dx cells "
                            "across (a float so that convergence studies can sweep it)"),
             "nx": Field("int", 0, "cells along x; 0: the same as ny", low=0, low_inclusive=True),
+            "aspect": Field("float", 0.0, "if > 0: nx = round(aspect ny) + 1 (a channel whose "
+                            "boundary columns are aspect H apart, at every dx; overrides nx)",
+                            low=0.0, low_inclusive=True),
         },
         "initial": {
             "flow": Field("str", "rest", "initial velocity field", (
@@ -140,7 +145,7 @@ class Lattice:
         if abs(ny - round(ny)) > 1e-9 or round(ny) < 2:
             raise SceneError(scene.path, "geometry.dx", f"1/dx = {ny:g} must be an integer >= 2")
         self.ny = int(round(ny))
-        self.nx = g["nx"] or self.ny
+        self.nx = int(round(g["aspect"] * self.ny)) + 1 if g["aspect"] > 0 else (g["nx"] or self.ny)
         if "collision" not in scene.effects:
             raise SceneError(scene.path, "effects.collision", "the LBM needs a collision model",
                              sorted(fx.effects_of("lbm")["collision"]))
@@ -153,6 +158,17 @@ class Lattice:
         self.walls = "u_top" in parts
         self.walls_x = parts.get("walls_x", False)
         self.u_top, self.u_bottom = parts.get("u_top", 0.0), parts.get("u_bottom", 0.0)
+        self.pressure = (parts["rho_in"], parts["rho_out"]) if "rho_in" in parts else None
+        self.corners = parts.get("corners", "extrapolation")
+        if self.pressure is not None:
+            if not self.walls or self.walls_x:
+                raise SceneError(scene.path, "effects.pressure", "the pressure inlet/outlet needs "
+                                 "channel walls: [effects.walls] bounce_back, sides = channel")
+            if "force" in scene.effects:
+                raise SceneError(scene.path, "effects.pressure", "Zou-He boundaries use the "
+                                 "force-free moments: drive the channel by pressure or by a force")
+            if self.nx < 3:
+                raise SceneError(scene.path, "geometry.nx", "a pressure channel needs nx >= 3")
 
 
 # --- the algorithm, eqs. (10.37)-(10.42) ------------------------------------------------------
@@ -209,6 +225,8 @@ def stream(fs, rho, lat: Lattice):
         idx = (slice(None), node) if axis == 0 else (slice(None), slice(None), node)
         for a in np.flatnonzero(C[:, axis] == inward):
             f[(a,) + idx[1:]] = fs[(OPP[a],) + idx[1:]] + 6 * W[a] * rho[idx[1:]] * C[a, 0] * uw
+    if lat.pressure is not None:  # after the walls: the corners read bounced-back populations
+        lbm_pressure.apply(f, *lat.pressure, lat.corners)
     return f
 
 
@@ -259,7 +277,7 @@ def n_steps(scene, lat: Lattice) -> int:
 
 
 def _advance(lat, kernel):
-    if kernel == "numpy":
+    if kernel == "numpy" or lat.pressure is not None:
         return lambda f, n: step_numpy(f, lat, n)
     from .lbm_kernels import numba_d2q9
     return numba_d2q9.stepper(lat)
@@ -274,6 +292,10 @@ def simulate(scene) -> Trajectory:
     total = n_steps(scene, lat)
     f, U = initial_state(scene, lat)
     advance = _advance(lat, tm["kernel"])
+    notes = []
+    if lat.pressure is not None and tm["kernel"] != "numpy":
+        notes.append("effects.pressure (Zou-He) runs on the numpy specification: the numba kernel "
+                     "has no pressure boundary")
     every = tm["sample_every"] or total
     chunk = math.gcd(every, tm["check_every"]) if tm["sample_every"] else tm["check_every"]
     setup = time.perf_counter() - t0
@@ -304,7 +326,10 @@ def simulate(scene) -> Trajectory:
                       meta=dict(steps=done, dt=1.0, setup_s=setup, run_s=run_s, nu=lat.nu, U=U,
                                 nx=lat.nx, ny=lat.ny, force=lat.force.tolist(), steady=steady,
                                 mlups=lat.nx * lat.ny * done / max(run_s, 1e-12) / 1e6,
-                                terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms]))
+                                terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms],
+                                kernel="numpy" if lat.pressure is not None else tm["kernel"],
+                                notes=notes,
+                                pressure=list(lat.pressure) if lat.pressure is not None else None))
 
 
 def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
@@ -318,6 +343,9 @@ def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
                   (abs(lat.u_bottom), "effects.walls.bottom_velocity")]
         if lat.force[0] and not lat.walls_x:
             cands.append((abs(lat.force[0]) * lat.ny ** 2 / (8 * lat.nu), "effects.force.fx"))
+        if lat.pressure is not None:
+            umax = np.abs(lbm_pressure.poiseuille_profile(*lat.pressure, lat.nx, lat.ny, lat.nu)).max()
+            cands.append((float(umax), "effects.pressure.rho_in"))
     return max(cands)
 
 

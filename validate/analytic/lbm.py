@@ -88,3 +88,15 @@ def ghia(line: str):
     with open(DATA / "ghia1982_re100.csv") as fh:
         rows = [r for r in csv.DictReader(l for l in fh if not l.startswith("#")) if r["line"] == line]
     return np.array([float(r["coordinate"]) for r in rows]), np.array([float(r["value"]) for r in rows])
+
+
+@SOLUTIONS.register("poiseuille_pressure")
+def poiseuille_pressure(scene, t=None):
+    """u_x(y) (ny,) of the pressure-driven channel at mid-length: -(dp/dx)/(2 rho nu) eta (H - eta),
+    dp/dx = c_s^2 (rho_out - rho_in)/(nx - 1), rho the mean of rho_in and rho_out (reference.
+    lbm_pressure.poiseuille_profile; Zou & He 1997)."""
+    from reference import lbm_pressure
+    lat = lattice(scene)
+    if lat.pressure is None:
+        raise ValueError(f"{scene.path}: analytic.solution poiseuille_pressure needs [effects.pressure]")
+    return lbm_pressure.poiseuille_profile(*lat.pressure, lat.nx, lat.ny, lat.nu)

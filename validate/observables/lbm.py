@@ -137,3 +137,46 @@ def ghia_u_error(traj, scene) -> float:
 def ghia_v_error(traj, scene) -> float:
     """max over Ghia's points of |u_y/U - v_Ghia| on the horizontal centre-line."""
     return _ghia_error(traj, scene, "v")
+
+
+def _column(a, i):
+    """a[..., i, :] for an integer column, or the mean of the two columns about a half-integer."""
+    lo, hi = int(np.floor(i)), int(np.ceil(i))
+    return 0.5 * (a[..., lo, :] + a[..., hi, :])
+
+
+def _fluxes(traj):
+    """Mass flux Q = sum_y rho u_x (lattice units) through the inlet column, the mid-length section
+    x = (nx - 1)/2 and the outlet column, at the last sample."""
+    q = (traj.fields["rho"][-1] * traj.fields["u"][-1, 0]).sum(1)
+    nx = q.shape[0]
+    return float(q[0]), float(0.5 * (q[(nx - 1) // 2] + q[nx // 2])), float(q[-1])
+
+
+@observable("mid_profile_error", method="lbm")
+def mid_profile_error(traj, scene) -> float:
+    """max_y |u_x - u_ref| / max_y u_ref on the mid-length section x = (nx - 1)/2 (pressure-driven
+    channel, analytic.solution = poiseuille_pressure), last sample."""
+    s = _matching(traj, scene)
+    ref = SOLUTIONS.get_fn(scene.analytic["solution"])(s)
+    u = traj.fields["u"][-1, 0]
+    mid = _column(u, (u.shape[0] - 1) / 2)
+    return float(np.abs(mid - ref).max() / np.abs(ref).max())
+
+
+@observable("flux_imbalance", method="lbm")
+def flux_imbalance(traj, scene) -> float:
+    """max(|Q_in - Q_mid|, |Q_out - Q_mid|) / |Q_mid|: mass conservation through the channel."""
+    q_in, q_mid, q_out = _fluxes(traj)
+    return float(max(abs(q_in - q_mid), abs(q_out - q_mid)) / abs(q_mid))
+
+
+@observable("flux_error", method="lbm")
+def flux_error(traj, scene) -> float:
+    """|Q_mid / Q_ref - 1|, Q_ref = sum_y rho u_ref: the mid-length mass flux against the analytic
+    channel's (rho the mean of rho_in and rho_out)."""
+    s = _matching(traj, scene)
+    lat = lattice(s)
+    ref = SOLUTIONS.get_fn(scene.analytic["solution"])(s)
+    q_ref = 0.5 * (lat.pressure[0] + lat.pressure[1]) * ref.sum()
+    return float(abs(_fluxes(traj)[1] / q_ref - 1))
