@@ -1,0 +1,108 @@
+"""The pressure-driven LBM channel (reference.lbm_pressure): Zou & He's boundary conditions to
+round-off, the effect registry, the automatic numpy path, bad input, and the measured reason for
+the corner treatment. The physics (profile, flux, convergence) is cases/lbm/poiseuille_pressure.toml,
+run by tests/test_cases.py."""
+import numpy as np
+import pytest
+
+from reference import lbm, lbm_pressure
+from reference import scene as sc
+from reference.schema import SceneError
+from validate.observables import observe
+from validate.runner import simulate
+
+WALLS = {"model": "bounce_back", "sides": "channel"}
+PRESSURE = {"model": "zou_he", "reynolds": 2.0}
+
+
+def scene(**over):
+    raw = {"case": {"method": "lbm", "title": "test"}, "geometry": {"dx": 0.125, "aspect": 2.0},
+           "time": {"t_viscous": 3.0, "check_every": 100},
+           "analytic": {"solution": "poiseuille_pressure"},
+           "effects": {"collision": {"model": "trt", "tau": 0.8}, "walls": dict(WALLS),
+                       "pressure": dict(PRESSURE)}}
+    for key, value in over.items():
+        node = raw
+        *head, last = key.split("__")
+        for h in head:
+            node = node.setdefault(h, {})
+        if value is None:
+            node.pop(last, None)
+        else:
+            node[last] = value
+    return sc.from_dict(raw, "test.toml")
+
+
+def test_reynolds_sets_the_density_difference_and_aspect_the_length():
+    lat = lbm.Lattice(scene())
+    assert (lat.nx, lat.ny) == (17, 8)
+    rho_in, rho_out = lat.pressure
+    d = 8 * lat.nu ** 2 * 2.0 * (lat.nx - 1) / (lbm.CS2 * lat.ny ** 3)
+    assert rho_in - rho_out == pytest.approx(d, rel=1e-14)
+    assert 0.5 * (rho_in + rho_out) == pytest.approx(1.0, rel=1e-15)
+    u = lbm_pressure.poiseuille_profile(rho_in, rho_out, lat.nx, lat.ny, lat.nu)
+    assert u.max() == pytest.approx(2.0 * lat.nu / lat.ny * (1 - 1 / lat.ny ** 2), rel=1e-12)
+
+
+def test_only_declared_scenes_build_the_pressure_boundary():
+    plain = lbm.Lattice(scene(effects__pressure=None, effects__force={"model": "guo", "fx": 1e-5}))
+    assert plain.pressure is None
+    assert all(not t.startswith("pressure") for t in
+               [f"{t.spec.effect}:{t.spec.model}" for t in plain.terms])
+    lat = lbm.Lattice(scene())
+    assert "pressure:zou_he" in [f"{t.spec.effect}:{t.spec.model}" for t in lat.terms]
+
+
+@pytest.mark.parametrize("corners", ["extrapolation", "zou_he"])
+def test_boundary_nodes_hold_the_density_and_no_normal_shear(corners):
+    """Zou & He: every boundary node of rows 1..ny-2 has rho = rho_b and u_y = 0 to round-off after
+    the boundary step, whatever the incoming state; the corners have rho = rho_b as well."""
+    s = scene(effects__pressure__corners=corners)
+    lat = lbm.Lattice(s)
+    rng = np.random.default_rng(1)
+    f = lbm.equilibrium(1 + 0.01 * rng.uniform(-1, 1, (lat.nx, lat.ny)),
+                        0.03 * rng.uniform(-1, 1, (2, lat.nx, lat.ny)))
+    f = lbm.stream(*lbm.collide(f, lat), lat)
+    rho, u = lbm.moments(f, np.zeros(2))
+    for col, rho_b in ((0, lat.pressure[0]), (-1, lat.pressure[1])):
+        assert np.abs(rho[col] - rho_b).max() < 1e-15
+        assert np.abs(u[1, col, 1:-1]).max() < 1e-16
+
+
+def test_numba_request_runs_the_numpy_path_and_says_so():
+    traj = simulate(scene(time__t_viscous=0.1, time__kernel="numba"), "reference")
+    assert traj.meta["kernel"] == "numpy"
+    assert any("numpy" in n and "pressure" in n for n in traj.meta["notes"])
+    same = simulate(scene(time__t_viscous=0.1, time__kernel="numpy"), "reference")
+    assert np.array_equal(traj.fields["f"], same.fields["f"])
+    assert not same.meta["notes"]
+
+
+@pytest.mark.parametrize("over", [
+    {"effects__walls": None},
+    {"effects__walls__sides": "cavity"},
+    {"effects__force": {"model": "guo", "fx": 1e-5}},
+])
+def test_bad_combinations_name_the_key(over):
+    with pytest.raises(SceneError, match="effects.pressure"):
+        lbm.Lattice(scene(**over))
+
+
+def test_preflight_estimates_the_channel_speed():
+    lims = lbm.preflight(scene())
+    speed = [l for l in lims if l.key == "effects.pressure.rho_in"]
+    lat = lbm.Lattice(scene())
+    assert speed and speed[0].value == pytest.approx(
+        lbm_pressure.poiseuille_profile(*lat.pressure, lat.nx, lat.ny, lat.nu).max())
+
+
+def test_corner_treatment_removes_the_odd_even_flux_oscillation():
+    """Zou & He's rule at the corner nodes too leaves a steady odd-even oscillation of the nodal
+    flux along x near the outlet (measured: ~9 % at H = 8, L = 2H); the non-equilibrium
+    extrapolation there keeps inlet, mid and outlet flux within 1e-3 of each other."""
+    good = simulate(scene(), "reference")
+    bad = simulate(scene(effects__pressure__corners="zou_he"), "reference")
+    s = scene()
+    assert observe("flux_imbalance", good, s) < 1e-3
+    assert observe("flux_imbalance", bad, s) > 1e-2
+    assert observe("mid_profile_error", good, s) < observe("mid_profile_error", bad, s)
