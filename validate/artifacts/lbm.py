@@ -1,5 +1,5 @@
 """LBM pictures for the case pages: channel profiles against the analytic parabola and the BGK
-wall slip against its closed form (poiseuille), the linear Couette profile, the cavity
+wall slip against its closed form (poiseuille), the linear Couette profile, the pressure-driven channel (profile, flux and density along x), the cavity
 centre-lines against Ghia et al. 1982, the stability map against the von Neumann limit."""
 from __future__ import annotations
 
@@ -97,6 +97,31 @@ def _stability_map(scene, out, quick):
     return _save(fig, out / "stability_map.png")
 
 
+def _pressure_channel(scene, out):
+    """Mid-length profile and its error against plane Poiseuille; mass flux and mean density along x."""
+    traj = lbm.simulate(scene)
+    lat = lbm.Lattice(scene)
+    u, rho = traj.fields["u"][-1, 0], traj.fields["rho"][-1]
+    mid = 0.5 * (u[(lat.nx - 1) // 2] + u[lat.nx // 2])
+    ref = SOLUTIONS.get_fn("poiseuille_pressure")(scene)
+    y = (np.arange(lat.ny) + 0.5) / lat.ny
+    x = np.arange(lat.nx) / (lat.nx - 1)
+    q = (rho * u).sum(1)
+    rho_in, rho_out = lat.pressure
+    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.2))
+    a.plot(mid / ref.max(), y, "o", ms=3, label=f"LBM, x = L/2, H = {lat.ny}")
+    a.plot(ref / ref.max(), y, "k-", lw=1, label="plane Poiseuille")
+    a.plot((mid - ref) / ref.max() * 100, y, "C3.-", label="100 (u - u_ref) / u_max")
+    a.set(xlabel="u / u_max", ylabel="y / H", title="mid-length profile")
+    b.plot(x, q / q[(lat.nx - 1) // 2] - 1, "o-", ms=3)
+    b.set(xlabel="x / L", ylabel="Q(x) / Q(L/2) - 1", title="mass flux sum_y rho u_x along the channel")
+    c.plot(x, rho.mean(1), "o", ms=3, label="LBM, mean over y")
+    c.plot(x, rho_in + (rho_out - rho_in) * x, "k-", lw=1, label="linear, rho_in to rho_out")
+    c.set(xlabel="x / L", ylabel="rho", title="density (p = c_s^2 rho)")
+    a.legend(fontsize=8), c.legend(fontsize=8)
+    return _save(fig, out / "pressure_channel.png")
+
+
 @artifact("lbm")
 def lbm_artifacts(scene, out):
     name = scene.id.split(".", 1)[1]
@@ -108,6 +133,8 @@ def lbm_artifacts(scene, out):
                 ("BGK wall slip against its closed form", _slip_vs_tau(scene, out, True))]
     if name == "couette":
         return [("Couette profile", _profiles(scene, out, [("BGK tau = 0.8", {})], "Couette, H = 16"))]
+    if name == "poiseuille_pressure":
+        return [("Pressure-driven channel: profile, flux and density along x", _pressure_channel(scene, out))]
     if name == "cavity":
         return [("Cavity centre-lines against Ghia et al. 1982", _cavity(scene, out))]
     if name == "stability":
