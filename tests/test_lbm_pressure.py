@@ -106,3 +106,13 @@ def test_corner_treatment_removes_the_odd_even_flux_oscillation():
     assert observe("flux_imbalance", good, s) < 1e-3
     assert observe("flux_imbalance", bad, s) > 1e-2
     assert observe("mid_profile_error", good, s) < observe("mid_profile_error", bad, s)
+
+
+def test_interior_flux_is_constant_in_the_steady_state():
+    """Steady state, mass conservation (10.40): sum_y rho u_x is the same in every interior column
+    (measured 8.5e-11 relative after 6 viscous times at H = 8; 1.6e-7 after 3, the case's run, so
+    the boundary columns' offsets of ~1e-4 are not a transient)."""
+    traj = simulate(scene(time__t_viscous=6.0), "reference")
+    q = (traj.fields["rho"][-1] * traj.fields["u"][-1, 0]).sum(1)
+    assert np.ptp(q[1:-1]) / q.mean() < 1e-9
+    assert 1e-5 < abs(q[-1] / q[len(q) // 2] - 1) < 1e-3

@@ -177,6 +177,8 @@ def flux_error(traj, scene) -> float:
     channel's (rho the mean of rho_in and rho_out)."""
     s = _matching(traj, scene)
     lat = lattice(s)
+    if lat.pressure is None:
+        raise ValueError(f"{scene.path}: flux_error needs [effects.pressure] (a pressure-driven channel)")
     ref = SOLUTIONS.get_fn(scene.analytic["solution"])(s)
     q_ref = 0.5 * (lat.pressure[0] + lat.pressure[1]) * ref.sum()
     return float(abs(_fluxes(traj)[1] / q_ref - 1))
