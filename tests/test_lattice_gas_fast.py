@@ -33,3 +33,25 @@ def test_bitsliced_equals_lookup_table(cfg):
 def test_pack_unpack_round_trip():
     cells = np.random.default_rng(0).integers(0, 128, size=(6, 192), dtype=np.uint8)
     assert np.array_equal(B.unpack(B.pack(cells, 7)), cells)
+
+
+WIDE = [
+    dict(lattice="triangular", model="fhp1"),
+    dict(lattice="triangular", model="fhp1", chirality="alternating", ny=14),
+    dict(lattice="triangular", model="fhp1", walls=0.3, force=0.01),
+    dict(lattice="triangular", model=None),
+    dict(lattice="triangular", model="fhp2", rest=True, walls=0.5, force=0.01),
+    dict(lattice="triangular", model="fhp2", rest=True, chirality="alternating"),
+]
+
+
+@pytest.mark.parametrize("cfg", WIDE, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
+def test_bitsliced_wide_rows_equal_lookup_table(cfg):
+    """Rows of 5 words: the vectorised bulk-word loop (interior words of rows without walls)
+    and the generic loop (edge words, wall rows) both against the look-up table."""
+    cfg = dict(nx=320, ny=12, steps=40) | cfg
+    sc = make(**cfg)
+    a = lg.simulate(sc)
+    b = lg.simulate(sc.override({"time.implementation": "bitsliced"}))
+    assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
+    assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"

@@ -2,8 +2,17 @@
 algebra). Module-level so that numba caches the compiled code on disk (cache=True); this
 package's __init__ does not import it, so only a bit-sliced run pays for numba.
 """
+import llvmlite.binding as llvm
 import numpy as np
 import numba as nb
+
+# The bulk word loop reads 6-7 rows of one array and writes 6-7 rows of another: LLVM can only
+# vectorise it behind run-time overlap checks (about 50 pointer pairs), more than its default
+# limit of 8 allows. Raise the limits (process-wide LLVM options; they decide only whether a
+# checked vector version of a loop is emitted, never what any loop computes).
+for _opt in ("-runtime-memory-check-threshold=256", "-vectorize-memory-check-threshold=256",
+             "-memory-check-merge-threshold=256"):
+    llvm.set_option("", _opt)
 
 C1, C2, C3 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB), np.uint64(0x9E3779B97F4A7C15)
 CI = np.uint64(0xD1B54A32D192ED03)
@@ -57,8 +66,133 @@ def pull(src, k, js, w, wm, wp, s):
     return v
 
 
+@nb.njit(inline="always", cache=True)
+def shifts(s):
+    """(left, right, mask of the lower word's carry, mask of the upper word's carry) for a pull
+    by s in {-1, 0, 1} sites: pull = ((v << left) >> right) | (lower >> 63 & ml) | (upper << 63 & mu),
+    branch-free so that the word loop vectorises."""
+    if s == 1:
+        return ONE, Z, ALL, Z
+    if s == -1:
+        return Z, ONE, Z, ALL
+    return Z, Z, Z, Z
+
+
+@nb.njit(inline="always", cache=True)
+def pull_bf(a, w, wm, wp, sl, sr, ml, mu):
+    return ((a[w] << sl) >> sr) | ((a[wm] >> S63) & ml) | ((a[wp] << S63) & mu)
+
+
+@nb.njit(inline="always", cache=True)
+def fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model):
+    """Post-collision links of FHP-I (model 2) or FHP-II (model 3); any other model: no change."""
+    if model < 2:
+        return n0, n1, n2, n3, n4, n5, n6
+    # axis a holds a head-on pair (d_a); o_a: anything on axis a
+    o0, o1, o2 = n0 | n3, n1 | n4, n2 | n5
+    d0 = n0 & n3 & ~(o1 | o2)
+    d1 = n1 & n4 & ~(o0 | o2)
+    d2 = n2 & n5 & ~(o0 | o1)
+    # triple: one particle per axis, alternating links (n0 = n2 = n4)
+    tr = (n0 ^ n3) & (n1 ^ n4) & (n2 ^ n5) & ~((n0 ^ n2) | (n2 ^ n4))
+    nr = ~r
+    f0 = tr | d0 | (r & d2) | (nr & d1)
+    f1 = tr | d1 | (r & d0) | (nr & d2)
+    f2 = tr | d2 | (r & d1) | (nr & d0)
+    c0, c1, c2, c3, c4, c5 = n0 ^ f0, n1 ^ f1, n2 ^ f2, n3 ^ f0, n4 ^ f1, n5 ^ f2
+    c6 = n6
+    if model == 3:  # FHP-II: rest + single i <-> pair {i-1, i+1}
+        e0, e1, e2, e3, e4, e5 = ~n0, ~n1, ~n2, ~n3, ~n4, ~n5
+        nr6 = ~n6
+        x0 = (n6 & n0 & e1 & e2 & e3 & e4 & e5) | (nr6 & n5 & n1 & e0 & e2 & e3 & e4)
+        x1 = (n6 & n1 & e0 & e2 & e3 & e4 & e5) | (nr6 & n0 & n2 & e1 & e3 & e4 & e5)
+        x2 = (n6 & n2 & e0 & e1 & e3 & e4 & e5) | (nr6 & n1 & n3 & e0 & e2 & e4 & e5)
+        x3 = (n6 & n3 & e0 & e1 & e2 & e4 & e5) | (nr6 & n2 & n4 & e0 & e1 & e3 & e5)
+        x4 = (n6 & n4 & e0 & e1 & e2 & e3 & e5) | (nr6 & n3 & n5 & e0 & e1 & e2 & e4)
+        x5 = (n6 & n5 & e0 & e1 & e2 & e3 & e4) | (nr6 & n4 & n0 & e1 & e2 & e3 & e5)
+        c0 ^= x0 | x1 | x5
+        c1 ^= x1 | x2 | x0
+        c2 ^= x2 | x3 | x1
+        c3 ^= x3 | x4 | x2
+        c4 ^= x4 | x5 | x3
+        c5 ^= x5 | x0 | x4
+        c6 = n6 ^ (x0 | x1 | x2 | x3 | x4 | x5)
+    return c0, c1, c2, c3, c4, c5, c6
+
+
+@nb.njit(inline="always", cache=True)
+def bern_row(out, base, keys, s0, digits, ndig):
+    """out[w] = bern(base + w, keys, s0, digits, ndig) for every w, the digit loop outside
+    (same AND/OR ladder, same words)."""
+    nw = out.shape[0]
+    fill = ALL if ndig > 0 and digits[0] == 2 else Z
+    for w in range(nw):
+        out[w] = fill
+    if ndig == 0 or digits[0] == 2:
+        return
+    for k in range(ndig - 1, -1, -1):
+        key, one = keys[s0 + k], digits[k] == 1
+        for w in range(nw):
+            r = mix(np.uint64(base + w) * CI + key)
+            out[w] = (r | out[w]) if one else (r & out[w])
+
+
+@nb.njit(inline="always", cache=True)
+def span_tri(lo, hi, src, dst, aux, r0, r1, r2, r3, r4, r5, j, sh, model, chir, ralt, key, base,
+             rest, nf):
+    """Bulk words 1 <= lo <= w < hi <= nw - 1 of row j (no solid or moving site in it): pull
+    links k from rows r_k of src, collide, force (words aux[0, j]), store into row j of dst (the
+    rest link into aux[0, ny] when there is none: a row the loop never aliases); returns the 14
+    link counts before / after the collision. Whole arrays and indices, no row views (a view
+    costs two atomic reference-count updates)."""
+    ny = src.shape[1]
+    o6, j6 = (dst, j) if rest else (aux, ny)
+    k6 = 6 if rest else 0
+    sl0, sr0, ml0, mu0 = sh[0]
+    sl1, sr1, ml1, mu1 = sh[1]
+    sl2, sr2, ml2, mu2 = sh[2]
+    sl3, sr3, ml3, mu3 = sh[3]
+    sl4, sr4, ml4, mu4 = sh[4]
+    sl5, sr5, ml5, mu5 = sh[5]
+    p0 = p1 = p2 = p3 = p4 = p5 = p6 = 0
+    q0 = q1 = q2 = q3 = q4 = q5 = q6 = 0
+    for w in range(lo, hi):
+        wm, wp = w - 1, w + 1
+        n0 = ((src[0, r0, w] << sl0) >> sr0) | ((src[0, r0, wm] >> S63) & ml0) | ((src[0, r0, wp] << S63) & mu0)
+        n1 = ((src[1, r1, w] << sl1) >> sr1) | ((src[1, r1, wm] >> S63) & ml1) | ((src[1, r1, wp] << S63) & mu1)
+        n2 = ((src[2, r2, w] << sl2) >> sr2) | ((src[2, r2, wm] >> S63) & ml2) | ((src[2, r2, wp] << S63) & mu2)
+        n3 = ((src[3, r3, w] << sl3) >> sr3) | ((src[3, r3, wm] >> S63) & ml3) | ((src[3, r3, wp] << S63) & mu3)
+        n4 = ((src[4, r4, w] << sl4) >> sr4) | ((src[4, r4, wm] >> S63) & ml4) | ((src[4, r4, wp] << S63) & mu4)
+        n5 = ((src[5, r5, w] << sl5) >> sr5) | ((src[5, r5, wm] >> S63) & ml5) | ((src[5, r5, wp] << S63) & mu5)
+        n6 = src[k6, j, w] if rest else Z
+        p0 += popc(n0)
+        p1 += popc(n1)
+        p2 += popc(n2)
+        p3 += popc(n3)
+        p4 += popc(n4)
+        p5 += popc(n5)
+        p6 += popc(n6)
+        r = mix(np.uint64(base + w) * CI + key) if chir == 0 else ralt
+        c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
+        if nf > 0:
+            m = c3 & ~c0 & aux[0, j, w]
+            c3, c0 = c3 ^ m, c0 ^ m
+        q0 += popc(c0)
+        q1 += popc(c1)
+        q2 += popc(c2)
+        q3 += popc(c3)
+        q4 += popc(c4)
+        q5 += popc(c5)
+        q6 += popc(c6)
+        dst[0, j, w], dst[1, j, w], dst[2, j, w] = c0, c1, c2
+        dst[3, j, w], dst[4, j, w], dst[5, j, w] = c3, c4, c5
+        if rest:
+            o6[k6, j6, w] = c6
+    return p0, p1, p2, p3, p4, p5, p6, q0, q1, q2, q3, q4, q5, q6
+
+
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-              fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
+              fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow):
     ny, nw = src.shape[1], src.shape[2]
     for j in nb.prange(ny):
         # source row and column shift of every link, once per row (no divisions per word)
@@ -69,7 +203,33 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             r3, r4, r5 = (j - dy[3]) % ny, (j - dy[4]) % ny, (j - dy[5]) % ny
             s0, s1, s2 = dx[r0 & 1, 0], dx[r1 & 1, 1], dx[r2 & 1, 2]
             s3, s4, s5 = dx[r3 & 1, 3], dx[r4 & 1, 4], dx[r5 & 1, 5]
+        # a row without solid or moving sites: every word but the two edge words in the
+        # vectorised bulk loop, the edge words (wrap-around neighbours) in the generic loop
+        special = False
         for w in range(nw):
+            if solid[j, w] != Z or (nwd > 0 and moving[j, w] != Z):
+                special = True
+        wstep = 1
+        if collide and not special and nw > 2:
+            wstep = nw - 1
+            sh = (shifts(s0), shifts(s1), shifts(s2), shifts(s3), shifts(s4), shifts(s5))
+            ralt = ODD if (j + t) % 2 == 0 else ~ODD
+            if nf > 0:
+                bern_row(frow[0, j], j * nw, keys, 1, fdig, nf)
+            if model == 2 and not rest and nf == 0:  # FHP-I in the bulk: flags as constants
+                cnt = span_tri(1, nw - 1, src, dst, frow, r0, r1, r2, r3, r4, r5, j, sh, 2, chir,
+                               ralt, keys[0], j * nw, False, 0)
+            else:
+                cnt = span_tri(1, nw - 1, src, dst, frow, r0, r1, r2, r3, r4, r5, j, sh, model, chir,
+                               ralt, keys[0], j * nw, rest, nf)
+            if acc:
+                for k in range(6):
+                    counts[0, k, j] += cnt[k]
+                    counts[1, k, j] += cnt[7 + k]
+                if rest:
+                    counts[0, 6, j] += cnt[6]
+                    counts[1, 6, j] += cnt[13]
+        for w in range(0, nw, wstep):
             wm = w - 1 if w > 0 else nw - 1
             wp = w + 1 if w < nw - 1 else 0
             n0 = pull(src, 0, r0, w, wm, wp, s0)
@@ -236,13 +396,14 @@ def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, n
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
+    frow = np.empty((1, a.shape[1] + 1, a.shape[2]), np.uint64)  # forcing words, spare row
     step_keys(seed, t0, keys)
-    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
         a, b = b, a
-    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
     return a, b
 
 
@@ -251,13 +412,14 @@ def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdi
     """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
     for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
     keys = np.empty(33, np.uint64)
+    frow = np.empty((1, a.shape[1] + 1, a.shape[2]), np.uint64)  # forcing words, spare row
     step_keys(seed, t0, keys)
-    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
         a, b = b, a
-    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
     return a, b
 
 
