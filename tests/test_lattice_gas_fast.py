@@ -47,9 +47,11 @@ WIDE = [
 
 @pytest.mark.parametrize("cfg", WIDE, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
 def test_bitsliced_wide_rows_equal_lookup_table(cfg):
-    """Rows of 5 words: the vectorised bulk-word loop (interior words of rows without walls)
-    and the generic loop (edge words, wall rows) both against the look-up table."""
-    cfg = dict(nx=320, ny=12, steps=40) | cfg
+    """Rows of BULK_MIN_WORDS words: the vectorised bulk-word loop (interior words of rows
+    without walls) and the generic loop (edge words, wall rows) both against the look-up table."""
+    from reference.lattice_gas_numba.kernels import BULK_MIN_WORDS
+
+    cfg = dict(nx=64 * BULK_MIN_WORDS, ny=12, steps=30) | cfg
     sc = make(**cfg)
     a = lg.simulate(sc)
     b = lg.simulate(sc.override({"time.implementation": "bitsliced"}))

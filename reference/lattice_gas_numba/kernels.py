@@ -191,6 +191,11 @@ def span_tri(lo, hi, src, dst, aux, r0, r1, r2, r3, r4, r5, j, sh, model, chir, 
     return p0, p1, p2, p3, p4, p5, p6, q0, q1, q2, q3, q4, q5, q6
 
 
+# rows shorter than this stay in the generic loop: the vector loop's set-up (run-time overlap
+# checks) costs more than it saves on short rows (measured: 1024 sites, 16 words a row, slower)
+BULK_MIN_WORDS = 32
+
+
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
               fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow):
     ny, nw = src.shape[1], src.shape[2]
@@ -205,12 +210,12 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
             s3, s4, s5 = dx[r3 & 1, 3], dx[r4 & 1, 4], dx[r5 & 1, 5]
         # a row without solid or moving sites: every word but the two edge words in the
         # vectorised bulk loop, the edge words (wrap-around neighbours) in the generic loop
-        special = False
-        for w in range(nw):
+        special = nw < BULK_MIN_WORDS
+        for w in range(nw if not special else 0):
             if solid[j, w] != Z or (nwd > 0 and moving[j, w] != Z):
                 special = True
         wstep = 1
-        if collide and not special and nw > 2:
+        if collide and not special and nw >= BULK_MIN_WORDS:
             wstep = nw - 1
             sh = (shifts(s0), shifts(s1), shifts(s2), shifts(s3), shifts(s4), shifts(s5))
             ralt = ODD if (j + t) % 2 == 0 else ~ODD
