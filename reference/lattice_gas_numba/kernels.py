@@ -234,7 +234,9 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                 if rest:
                     counts[0, 6, j] += cnt[6]
                     counts[1, 6, j] += cnt[13]
-        for w in range(0, nw, wstep):
+        for w in range(nw):
+            if wstep > 1 and 0 < w < nw - 1:
+                continue  # done in the bulk loop
             wm = w - 1 if w > 0 else nw - 1
             wp = w + 1 if w < nw - 1 else 0
             n0 = pull(src, 0, r0, w, wm, wp, s0)
