@@ -31,3 +31,17 @@ def test_child_crash_is_an_engine_error():
 def test_child_exception_keeps_its_message():
     with pytest.raises(EngineError, match="ValueError: bad pair_coeff"):
         run_isolated(_raise)
+
+
+def _hang():
+    import time
+    time.sleep(60)
+
+
+def test_child_that_hangs_is_killed_at_its_timeout():
+    import time
+    t0 = time.perf_counter()
+    with pytest.raises(EngineError, match="did not finish within 2 s"):
+        run_isolated(_hang, timeout=2)
+    assert time.perf_counter() - t0 < 30
+    assert run_isolated(_ok, 3) == 6
