@@ -166,6 +166,9 @@ class System:
         self.mass = R.mass_table(self.lat)
         self.mx, self.my = R.momentum_tables(self.lat)
         self.mx_up, self.mx_down = R.flux_tables(self.lat)
+        # counters of the random streams: the word's place in the bit-sliced storage
+        from .lattice_gas_bits import nblocks, word_counters
+        self.counters = word_counters(g["ny"], g["nx"] // 64, nblocks(self.lat))
 
     def positions(self):
         """Site positions x, y (ny, nx), lattice units."""
@@ -184,7 +187,7 @@ def chirality_bits(system, seed, t):
     if system.chirality == "alternating":
         j, i = np.mgrid[0:ny, 0:nx]
         return ((i + j + t) % 2).astype(np.uint8)
-    return R.unpack_bits(R.random_words(seed, t, 0, ny, nx // 64), nx)
+    return R.unpack_bits(R.random_words(seed, t, 0, system.counters), nx)
 
 
 def collide(system, cells, seed, t):
@@ -194,10 +197,10 @@ def collide(system, cells, seed, t):
     out = system.table[chirality_bits(system, seed, t), cells]
     out = np.where(system.solid, system.bounce[cells], out)
     if system.force_digits:
-        b = R.unpack_bits(R.bernoulli_words(seed, t, 1, ny, nw, system.force_digits), nx).astype(bool)
+        b = R.unpack_bits(R.bernoulli_words(seed, t, 1, system.counters, system.force_digits), nx).astype(bool)
         out = np.where(b & ~system.solid, system.force[out], out)
     if system.wall_digits:
-        b = R.unpack_bits(R.bernoulli_words(seed, t, 17, ny, nw, system.wall_digits), nx).astype(bool)
+        b = R.unpack_bits(R.bernoulli_words(seed, t, 17, system.counters, system.wall_digits), nx).astype(bool)
         out = np.where(b & system.moving, system.drive[out], out)
     return out
 
@@ -239,7 +242,8 @@ class LutEngine:
 
 
 class BitEngine:
-    """Bit-sliced engine: keeps post-collision planes internally; state() is pre-collision."""
+    """Bit-sliced engine: keeps post-collision planes internally, in the stored layout of
+    lattice_gas_bits; state() is pre-collision, (ny, nx) uint8."""
 
     def __init__(self, system, cells, seed, threads=1):
         from . import lattice_gas_bits as B
@@ -247,14 +251,19 @@ class BitEngine:
         self.B, self.s, self.seed = B, system, seed
         self.K = B.kernels()
         self.K["nb"].set_num_threads(min(threads, self.K["nb"].config.NUMBA_NUM_THREADS))
-        name = "tri" if system.lat.name == "triangular" else "sq"
+        lat, ny = system.lat, system.shape[0]
+        name = "tri" if lat.name == "triangular" else "sq"
         self.sweep = self.K[name + ("_par" if threads > 1 else "")]
-        self.a = B.pack(cells, system.lat.nbits)
-        self.b = np.empty_like(self.a)
+        self.nblk = B.nblocks(lat)
+        self.a = B.to_storage(B.pack(cells, lat.nbits), self.nblk)
+        self.b = self.a.copy()
         self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
         self.fd = np.array(system.force_digits or (0,), np.int64)
         self.wd = np.array(system.wall_digits or (0,), np.int64)
-        self.dx, self.dy = system.lat.dx[:, :system.lat.moving].copy(), system.lat.dy[:system.lat.moving].copy()
+        self.offs, self.dxs = B.pull_layout(lat, ny)
+        # rows the flat vectorised loop may take: no solid site, and no moving one if it drives
+        special = (system.solid | (system.moving & bool(system.wall_digits))).any(1)
+        self.work = B.work_list(special, self.nblk, self.a.shape[2] - 2)
         self.chir = 0 if system.chirality == "random" else 1
 
     def advance(self, t0, n, counts=None):
@@ -264,11 +273,11 @@ class BitEngine:
         c = counts if acc else np.zeros((2, self.s.lat.nbits, self.s.shape[0]), np.int64)
         self.a, self.b = self.sweep(
             self.a, self.b, t0, n, self.seed, self.s.code, self.chir, self.solid, self.moving,
-            self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dx, self.dy,
-            self.s.lat.rest, acc, c)
+            self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dxs, self.offs,
+            self.s.lat.rest, acc, c, self.work)
 
     def state(self):
-        return self.B.unpack(self.a)
+        return self.B.unpack(self.B.from_storage(self.a, self.nblk))
 
 
 # --- initial state -------------------------------------------------------------------------------

@@ -189,11 +189,14 @@ def splitmix64(z: np.ndarray) -> np.ndarray:
     return z ^ (z >> np.uint64(31))
 
 
-def random_words(seed: int, step: int, stream: int, ny: int, nw: int) -> np.ndarray:
-    """(ny, nw) uint64 random words for one step and one stream (0: chirality, 1..: Bernoulli
-    digits); word w of row j holds the bits of sites i = 64 w .. 64 w + 63."""
+def random_words(seed: int, step: int, stream: int, counters: np.ndarray) -> np.ndarray:
+    """uint64 random words for one step and one stream (0: chirality, 1..: Bernoulli digits),
+    one per word counter (counters: uint64 array of any shape, distinct per word; the lattice
+    gas numbers its words by lattice_gas_bits.word_counters). Counter-based (SplitMix64 of
+    counter x odd constant + key): any engine that visits words in any order draws the same
+    bits."""
     key = np.uint64((((seed * 1_000_003 + step) * 64 + stream) * 0x10001) % 2 ** 64)
-    idx = np.arange(ny * nw, dtype=np.uint64).reshape(ny, nw)
+    idx = np.asarray(counters, dtype=np.uint64)
     return splitmix64((idx * np.uint64(0xD1B54A32D192ED03) + key) & M64)
 
 
@@ -213,15 +216,17 @@ def used_probability(digits) -> float:
     return float(sum(d * 2.0 ** -(k + 1) for k, d in enumerate(digits)))
 
 
-def bernoulli_words(seed, step, stream0, ny, nw, digits) -> np.ndarray:
-    """(ny, nw) uint64 words whose bits are independent Bernoulli(p_used): from the least
-    significant digit up, x <- r | x if the digit is 1 else r & x (r: fresh random words)."""
+def bernoulli_words(seed, step, stream0, counters, digits) -> np.ndarray:
+    """uint64 words (the shape of counters) whose bits are independent Bernoulli(p_used): from
+    the least significant digit up, x <- r | x if the digit is 1 else r & x (r: fresh random
+    words)."""
+    shape = np.shape(counters)
     if digits == (2,):
-        return np.full((ny, nw), M64, dtype=np.uint64)
-    x = np.zeros((ny, nw), dtype=np.uint64)
+        return np.full(shape, M64, dtype=np.uint64)
+    x = np.zeros(shape, dtype=np.uint64)
     last = max((k for k, d in enumerate(digits) if d), default=-1)
     for k in range(last, -1, -1):
-        r = random_words(seed, step, stream0 + k, ny, nw)
+        r = random_words(seed, step, stream0 + k, counters)
         x = (r | x) if digits[k] else (r & x)
     return x
 

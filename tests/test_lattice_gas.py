@@ -161,7 +161,7 @@ def test_bernoulli_words_have_the_stated_probability():
     digits = R.probability_digits(0.00278)
     p = R.used_probability(digits)
     assert abs(p - 0.00278) <= 2 ** -17
-    w = R.bernoulli_words(5, 3, 1, 64, 64, digits)
+    w = R.bernoulli_words(5, 3, 1, np.arange(64 * 64).reshape(64, 64), digits)
     bits = R.unpack_bits(w, 64 * 64).astype(float)
     n = bits.size
     assert abs(bits.mean() - p) < 5 * np.sqrt(p * (1 - p) / n), (bits.mean(), p)

@@ -47,13 +47,44 @@ WIDE = [
 
 @pytest.mark.parametrize("cfg", WIDE, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
 def test_bitsliced_wide_rows_equal_lookup_table(cfg):
-    """Rows of BULK_MIN_WORDS words: the vectorised bulk-word loop (interior words of rows
-    without walls) and the generic loop (edge words, wall rows) both against the look-up table."""
-    from reference.lattice_gas_numba.kernels import BULK_MIN_WORDS
-
-    cfg = dict(nx=64 * BULK_MIN_WORDS, ny=12, steps=30) | cfg
+    """Rows of 32 words: the vectorised span loop (rows without walls, the ghost words at both
+    ends) and the generic loop (wall rows) both against the look-up table."""
+    cfg = dict(nx=64 * 32, ny=12, steps=30) | cfg
     sc = make(**cfg)
     a = lg.simulate(sc)
     b = lg.simulate(sc.override({"time.implementation": "bitsliced"}))
     assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
     assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
+
+
+THREADED = [
+    dict(lattice="square", model="hpp", walls=0.4, force=0.02),
+    dict(lattice="triangular", model="fhp1"),
+    dict(lattice="triangular", model="fhp1", walls=0.3, force=0.01, chirality="alternating"),
+    dict(lattice="triangular", model="fhp2", rest=True, walls=0.5, force=0.01),
+]
+
+
+@pytest.mark.parametrize("cfg", THREADED, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
+def test_threaded_bitsliced_equals_lookup_table(cfg):
+    """The threaded build (numba parallel, 2 threads: work items of rows shared between the
+    threads) against the look-up table, rows long enough for several work items per block."""
+    sc = make(nx=64 * 32, ny=160, steps=40, **cfg)
+    a = lg.simulate(sc)
+    b = lg.simulate(sc.override({"time.implementation": "bitsliced", "time.threads": 2}))
+    assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
+    assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
+
+
+def test_storage_round_trip_and_counters():
+    """Stored planes (blocks of rows, ghost rows and words) back to planes; the word counters
+    are distinct and are the flat positions of the words in a stored plane."""
+    rng = np.random.default_rng(1)
+    for nblk in (1, 2):
+        planes = rng.integers(0, 2 ** 63, size=(3, 6, 4), dtype=np.uint64)
+        st = B.to_storage(planes, nblk)
+        assert st.shape == (3, 6 + 2 * nblk, 6)
+        assert np.array_equal(B.from_storage(st, nblk), planes)
+        c = B.word_counters(6, 4, nblk)
+        assert len(np.unique(c)) == c.size
+        assert np.array_equal(st[0].reshape(-1)[c.astype(np.int64)], planes[0])

@@ -2,14 +2,16 @@
 algebra). Module-level so that numba caches the compiled code on disk (cache=True); this
 package's __init__ does not import it, so only a bit-sliced run pays for numba.
 """
+import types
+
 import llvmlite.binding as llvm
 import numpy as np
 import numba as nb
 
-# The bulk word loop reads 6-7 rows of one array and writes 6-7 rows of another: LLVM can only
-# vectorise it behind run-time overlap checks (about 50 pointer pairs), more than its default
-# limit of 8 allows. Raise the limits (process-wide LLVM options; they decide only whether a
-# checked vector version of a loop is emitted, never what any loop computes).
+# The flat word loop reads 6-7 planes of one array and writes 6-7 planes of another: LLVM can
+# only vectorise it behind run-time overlap checks (about 50 pointer pairs), more than its
+# default limit of 8 allows. Raise the limits (process-wide LLVM options; they decide only
+# whether a checked vector version of a loop is emitted, never what any loop computes).
 for _opt in ("-runtime-memory-check-threshold=256", "-vectorize-memory-check-threshold=256",
              "-memory-check-merge-threshold=256"):
     llvm.set_option("", _opt)
@@ -79,11 +81,6 @@ def shifts(s):
 
 
 @nb.njit(inline="always", cache=True)
-def pull_bf(a, w, wm, wp, sl, sr, ml, mu):
-    return ((a[w] << sl) >> sr) | ((a[wm] >> S63) & ml) | ((a[wp] << S63) & mu)
-
-
-@nb.njit(inline="always", cache=True)
 def fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model):
     """Post-collision links of FHP-I (model 2) or FHP-II (model 3); any other model: no change."""
     if model < 2:
@@ -121,257 +118,268 @@ def fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model):
 
 
 @nb.njit(inline="always", cache=True)
-def bern_row(out, base, keys, s0, digits, ndig):
-    """out[w] = bern(base + w, keys, s0, digits, ndig) for every w, the digit loop outside
-    (same AND/OR ladder, same words)."""
-    nw = out.shape[0]
+def bern_span(out, g0, g1, keys, s0, digits, ndig):
+    """out[g] = bern(g, keys, s0, digits, ndig) for g0 <= g < g1, the digit loop outside (same
+    AND/OR ladder, same words, vectorised over g)."""
     fill = ALL if ndig > 0 and digits[0] == 2 else Z
-    for w in range(nw):
-        out[w] = fill
+    for g in range(g0, g1):
+        out[np.uint64(g)] = fill
     if ndig == 0 or digits[0] == 2:
         return
     for k in range(ndig - 1, -1, -1):
         key, one = keys[s0 + k], digits[k] == 1
-        for w in range(nw):
-            r = mix(np.uint64(base + w) * CI + key)
-            out[w] = (r | out[w]) if one else (r & out[w])
+        for g in range(g0, g1):
+            u = np.uint64(g)
+            r = mix(u * CI + key)
+            out[u] = (r | out[u]) if one else (r & out[u])
 
 
 @nb.njit(inline="always", cache=True)
-def span_tri(lo, hi, src, dst, aux, r0, r1, r2, r3, r4, r5, j, sh, model, chir, ralt, key, base,
-             rest, nf):
-    """Bulk words 1 <= lo <= w < hi <= nw - 1 of row j (no solid or moving site in it): pull
-    links k from rows r_k of src, collide, force (words aux[0, j]), store into row j of dst (the
-    rest link into aux[0, ny] when there is none: a row the loop never aliases); returns the 14
-    link counts before / after the collision. Whole arrays and indices, no row views (a view
-    costs two atomic reference-count updates)."""
-    ny = src.shape[1]
-    o6, j6 = (dst, j) if rest else (aux, ny)
-    k6 = 6 if rest else 0
+def at(g, o):
+    """Flat index g + o as an unsigned integer: numba adds no negative-index wrap-around, which
+    would turn every load of the vector loop into a gather."""
+    return np.uint64(g + o)
+
+
+@nb.njit(inline="always", cache=True)
+def flat_tri(s2, d2, a2, g0, g1, off, sh, model, chir, ralt, key, rest, nf):
+    """Flat positions g0 <= g < g1 of one block of stored rows (no solid or moving site): pull
+    link k from g + off[k] (its source row, same parity everywhere in the block, so one shift
+    sh[k]), collide, force (bits a2[0, g]), store at g of d2. s2, d2: (nbits, rows x (nw + 2))
+    flat planes; ghost positions inside the range get values that ghosts() overwrites."""
+    o0, o1, o2, o3, o4, o5 = off[0], off[1], off[2], off[3], off[4], off[5]
     sl0, sr0, ml0, mu0 = sh[0]
     sl1, sr1, ml1, mu1 = sh[1]
     sl2, sr2, ml2, mu2 = sh[2]
     sl3, sr3, ml3, mu3 = sh[3]
     sl4, sr4, ml4, mu4 = sh[4]
     sl5, sr5, ml5, mu5 = sh[5]
-    p0 = p1 = p2 = p3 = p4 = p5 = p6 = 0
-    q0 = q1 = q2 = q3 = q4 = q5 = q6 = 0
-    for w in range(lo, hi):
-        wm, wp = w - 1, w + 1
-        n0 = ((src[0, r0, w] << sl0) >> sr0) | ((src[0, r0, wm] >> S63) & ml0) | ((src[0, r0, wp] << S63) & mu0)
-        n1 = ((src[1, r1, w] << sl1) >> sr1) | ((src[1, r1, wm] >> S63) & ml1) | ((src[1, r1, wp] << S63) & mu1)
-        n2 = ((src[2, r2, w] << sl2) >> sr2) | ((src[2, r2, wm] >> S63) & ml2) | ((src[2, r2, wp] << S63) & mu2)
-        n3 = ((src[3, r3, w] << sl3) >> sr3) | ((src[3, r3, wm] >> S63) & ml3) | ((src[3, r3, wp] << S63) & mu3)
-        n4 = ((src[4, r4, w] << sl4) >> sr4) | ((src[4, r4, wm] >> S63) & ml4) | ((src[4, r4, wp] << S63) & mu4)
-        n5 = ((src[5, r5, w] << sl5) >> sr5) | ((src[5, r5, wm] >> S63) & ml5) | ((src[5, r5, wp] << S63) & mu5)
-        n6 = src[k6, j, w] if rest else Z
-        p0 += popc(n0)
-        p1 += popc(n1)
-        p2 += popc(n2)
-        p3 += popc(n3)
-        p4 += popc(n4)
-        p5 += popc(n5)
-        p6 += popc(n6)
-        r = mix(np.uint64(base + w) * CI + key) if chir == 0 else ralt
+    for g in range(g0, g1):
+        n0 = ((s2[0, at(g, o0)] << sl0) >> sr0) | ((s2[0, at(g, o0 - 1)] >> S63) & ml0) | ((s2[0, at(g, o0 + 1)] << S63) & mu0)
+        n1 = ((s2[1, at(g, o1)] << sl1) >> sr1) | ((s2[1, at(g, o1 - 1)] >> S63) & ml1) | ((s2[1, at(g, o1 + 1)] << S63) & mu1)
+        n2 = ((s2[2, at(g, o2)] << sl2) >> sr2) | ((s2[2, at(g, o2 - 1)] >> S63) & ml2) | ((s2[2, at(g, o2 + 1)] << S63) & mu2)
+        n3 = ((s2[3, at(g, o3)] << sl3) >> sr3) | ((s2[3, at(g, o3 - 1)] >> S63) & ml3) | ((s2[3, at(g, o3 + 1)] << S63) & mu3)
+        n4 = ((s2[4, at(g, o4)] << sl4) >> sr4) | ((s2[4, at(g, o4 - 1)] >> S63) & ml4) | ((s2[4, at(g, o4 + 1)] << S63) & mu4)
+        n5 = ((s2[5, at(g, o5)] << sl5) >> sr5) | ((s2[5, at(g, o5 - 1)] >> S63) & ml5) | ((s2[5, at(g, o5 + 1)] << S63) & mu5)
+        n6 = s2[6, at(g, 0)] if rest else Z
+        r = mix(np.uint64(g) * CI + key) if chir == 0 else ralt
         c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
         if nf > 0:
-            m = c3 & ~c0 & aux[0, j, w]
+            m = c3 & ~c0 & a2[0, at(g, 0)]
             c3, c0 = c3 ^ m, c0 ^ m
-        q0 += popc(c0)
-        q1 += popc(c1)
-        q2 += popc(c2)
-        q3 += popc(c3)
-        q4 += popc(c4)
-        q5 += popc(c5)
-        q6 += popc(c6)
-        dst[0, j, w], dst[1, j, w], dst[2, j, w] = c0, c1, c2
-        dst[3, j, w], dst[4, j, w], dst[5, j, w] = c3, c4, c5
+        u = at(g, 0)
+        d2[0, u], d2[1, u], d2[2, u], d2[3, u], d2[4, u], d2[5, u] = c0, c1, c2, c3, c4, c5
         if rest:
-            o6[k6, j6, w] = c6
-    return p0, p1, p2, p3, p4, p5, p6, q0, q1, q2, q3, q4, q5, q6
+            d2[6, u] = c6
 
 
-# rows shorter than this stay in the generic loop: the vector loop's set-up (run-time overlap
-# checks) costs more than it saves on short rows (measured: 1024 sites, 16 words a row, slower)
-BULK_MIN_WORDS = 32
+@nb.njit(inline="always", cache=True)
+def flat_sq(s2, d2, a2, g0, g1, off, sh, nf):
+    """HPP's flat_tri: pull, pair flip, forcing (2 -> 0)."""
+    o0, o1, o2, o3 = off[0], off[1], off[2], off[3]
+    sl0, sr0, ml0, mu0 = sh[0]
+    sl1, sr1, ml1, mu1 = sh[1]
+    sl2, sr2, ml2, mu2 = sh[2]
+    sl3, sr3, ml3, mu3 = sh[3]
+    for g in range(g0, g1):
+        n0 = ((s2[0, at(g, o0)] << sl0) >> sr0) | ((s2[0, at(g, o0 - 1)] >> S63) & ml0) | ((s2[0, at(g, o0 + 1)] << S63) & mu0)
+        n1 = ((s2[1, at(g, o1)] << sl1) >> sr1) | ((s2[1, at(g, o1 - 1)] >> S63) & ml1) | ((s2[1, at(g, o1 + 1)] << S63) & mu1)
+        n2 = ((s2[2, at(g, o2)] << sl2) >> sr2) | ((s2[2, at(g, o2 - 1)] >> S63) & ml2) | ((s2[2, at(g, o2 + 1)] << S63) & mu2)
+        n3 = ((s2[3, at(g, o3)] << sl3) >> sr3) | ((s2[3, at(g, o3 - 1)] >> S63) & ml3) | ((s2[3, at(g, o3 + 1)] << S63) & mu3)
+        pr = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
+        c0, c1, c2, c3 = n0 ^ pr, n1 ^ pr, n2 ^ pr, n3 ^ pr
+        if nf > 0:
+            m = c2 & ~c0 & a2[0, at(g, 0)]
+            c2, c0 = c2 ^ m, c0 ^ m
+        u = at(g, 0)
+        d2[0, u], d2[1, u], d2[2, u], d2[3, u] = c0, c1, c2, c3
+
+
+@nb.njit(inline="always", cache=True)
+def ghosts(a, s):
+    """Ghost words of stored row s of every plane: word 0 = word nw, word nw + 1 = word 1."""
+    nw = a.shape[2] - 2
+    for k in range(a.shape[0]):
+        a[k, s, 0] = a[k, s, nw]
+        a[k, s, nw + 1] = a[k, s, 1]
+
+
+@nb.njit(cache=True)
+def ghost_rows(a, nblk):
+    """Ghost rows of every block of stored rows (see lattice_gas_bits): the first copies the
+    block's last row, the last its first row (the periodic wrap in y)."""
+    h = a.shape[1] // nblk - 2
+    for b in range(nblk):
+        r0 = b * (h + 2)
+        for k in range(a.shape[0]):
+            for w in range(a.shape[2]):
+                a[k, r0, w] = a[k, r0 + h, w]
+                a[k, r0 + h + 1, w] = a[k, r0 + 1, w]
+
+
+@nb.njit(inline="always", cache=True)
+def row_counts(src, dst, s, j, off, nlinks, counts):
+    """counts[0, k, j] += particles pulled into row j on link k (a periodic shift of its source
+    row s + off[k], so that row's count), counts[1, k, j] += particles of stored row s of dst."""
+    nw = src.shape[2] - 2
+    for k in range(nlinks):
+        p = 0
+        q = 0
+        for w in range(1, nw + 1):
+            p += popc(src[k, s + off[k], w])
+            q += popc(dst[k, s, w])
+        counts[0, k, j] += p
+        counts[1, k, j] += q
 
 
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-              fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow):
-    ny, nw = src.shape[1], src.shape[2]
-    for j in nb.prange(ny):
-        # source row and column shift of every link, once per row (no divisions per word)
-        r0, r1, r2, r3, r4, r5 = j, j, j, j, j, j
-        s0, s1, s2, s3, s4, s5 = 0, 0, 0, 0, 0, 0
+              fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work):
+    """One sweep of the triangular lattice over stored planes src, dst (nbits, ny + 4, nw + 2)
+    (lattice_gas_bits: two blocks of rows, even then odd, each between two ghost rows; ghost
+    words 0 and nw + 1 in every row): pull (stream) and collide into dst, refresh dst's ghost
+    words (the caller refreshes the ghost rows). work[q] = (kind, block b, first stored row,
+    end, first real row): kind 0 a run of rows without solid or moving sites, done by the
+    vectorised flat loop; kind 1 rows done word by word with walls and the moving drive.
+    offs[b, k], dxs[b, k]: stored-row offset and column shift of link k's source for block b."""
+    nbits, ns, W = src.shape
+    nw = W - 2
+    nblk = offs.shape[0]
+    s2 = src.reshape(nbits, ns * W)
+    d2 = dst.reshape(nbits, ns * W)
+    a2 = aux.reshape(aux.shape[0], ns * W)
+    for q in nb.prange(work.shape[0]):
+        kind, b, sa, se, ja = work[q, 0], work[q, 1], work[q, 2], work[q, 3], work[q, 4]
+        o0 = o1 = o2 = o3 = o4 = o5 = 0
+        x0 = x1 = x2 = x3 = x4 = x5 = 0
         if stream:
-            r0, r1, r2 = (j - dy[0]) % ny, (j - dy[1]) % ny, (j - dy[2]) % ny
-            r3, r4, r5 = (j - dy[3]) % ny, (j - dy[4]) % ny, (j - dy[5]) % ny
-            s0, s1, s2 = dx[r0 & 1, 0], dx[r1 & 1, 1], dx[r2 & 1, 2]
-            s3, s4, s5 = dx[r3 & 1, 3], dx[r4 & 1, 4], dx[r5 & 1, 5]
-        # a row without solid or moving sites: every word but the two edge words in the
-        # vectorised bulk loop, the edge words (wrap-around neighbours) in the generic loop
-        special = nw < BULK_MIN_WORDS
-        for w in range(nw if not special else 0):
-            if solid[j, w] != Z or (nwd > 0 and moving[j, w] != Z):
-                special = True
-        wstep = 1
-        if collide and not special and nw >= BULK_MIN_WORDS:
-            wstep = nw - 1
-            sh = (shifts(s0), shifts(s1), shifts(s2), shifts(s3), shifts(s4), shifts(s5))
-            ralt = ODD if (j + t) % 2 == 0 else ~ODD
+            o0, o1, o2, o3, o4, o5 = offs[b, 0], offs[b, 1], offs[b, 2], offs[b, 3], offs[b, 4], offs[b, 5]
+            x0, x1, x2, x3, x4, x5 = dxs[b, 0], dxs[b, 1], dxs[b, 2], dxs[b, 3], dxs[b, 4], dxs[b, 5]
+        off = (o0, o1, o2, o3, o4, o5, 0)
+        if kind == 0 and collide:
+            g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
+            sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3), shifts(x4), shifts(x5))
+            ralt = ODD if (b + t) % 2 == 0 else ~ODD  # every row of block b has parity b
+            offw = (o0 * W, o1 * W, o2 * W, o3 * W, o4 * W, o5 * W)
             if nf > 0:
-                bern_row(frow[0, j], j * nw, keys, 1, fdig, nf)
-            if model == 2 and not rest and nf == 0:  # FHP-I in the bulk: flags as constants
-                cnt = span_tri(1, nw - 1, src, dst, frow, r0, r1, r2, r3, r4, r5, j, sh, 2, chir,
-                               ralt, keys[0], j * nw, False, 0)
+                bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+            if model == 2 and not rest and nf == 0:  # FHP-I: flags as constants
+                flat_tri(s2, d2, a2, g0, g1, offw, sh, 2, chir, ralt, keys[0], False, 0)
             else:
-                cnt = span_tri(1, nw - 1, src, dst, frow, r0, r1, r2, r3, r4, r5, j, sh, model, chir,
-                               ralt, keys[0], j * nw, rest, nf)
-            if acc:
-                for k in range(6):
-                    counts[0, k, j] += cnt[k]
-                    counts[1, k, j] += cnt[7 + k]
-                if rest:
-                    counts[0, 6, j] += cnt[6]
-                    counts[1, 6, j] += cnt[13]
-        for w in range(nw):
-            if wstep > 1 and 0 < w < nw - 1:
-                continue  # done in the bulk loop
-            wm = w - 1 if w > 0 else nw - 1
-            wp = w + 1 if w < nw - 1 else 0
-            n0 = pull(src, 0, r0, w, wm, wp, s0)
-            n1 = pull(src, 1, r1, w, wm, wp, s1)
-            n2 = pull(src, 2, r2, w, wm, wp, s2)
-            n3 = pull(src, 3, r3, w, wm, wp, s3)
-            n4 = pull(src, 4, r4, w, wm, wp, s4)
-            n5 = pull(src, 5, r5, w, wm, wp, s5)
-            n6 = src[6, j, w] if rest else Z
-            if collide:
-                idx = np.uint64(j * nw + w)
+                flat_tri(s2, d2, a2, g0, g1, offw, sh, model, chir, ralt, keys[0], rest, nf)
+            for s in range(sa, se):
+                ghosts(dst, s)
                 if acc:
-                    counts[0, 0, j] += popc(n0)
-                    counts[0, 1, j] += popc(n1)
-                    counts[0, 2, j] += popc(n2)
-                    counts[0, 3, j] += popc(n3)
-                    counts[0, 4, j] += popc(n4)
-                    counts[0, 5, j] += popc(n5)
-                    if rest:
-                        counts[0, 6, j] += popc(n6)
-                if model >= 2:
+                    row_counts(src, dst, s, ja + nblk * (s - sa), off, nbits, counts)
+        for s in range(sa, se if kind != 0 or not collide else sa):
+            j = ja + nblk * (s - sa)
+            r0, r1, r2, r3, r4, r5 = s + o0, s + o1, s + o2, s + o3, s + o4, s + o5
+            for w in range(1, nw + 1):
+                wm, wp = w - 1, w + 1
+                n0 = pull(src, 0, r0, w, wm, wp, x0)
+                n1 = pull(src, 1, r1, w, wm, wp, x1)
+                n2 = pull(src, 2, r2, w, wm, wp, x2)
+                n3 = pull(src, 3, r3, w, wm, wp, x3)
+                n4 = pull(src, 4, r4, w, wm, wp, x4)
+                n5 = pull(src, 5, r5, w, wm, wp, x5)
+                n6 = src[6, s, w] if rest else Z
+                if collide:
+                    idx = np.uint64(s * W + w)
                     if chir == 0:
                         r = mix(idx * CI + keys[0])
                     elif (j + t) % 2 == 0:
                         r = ODD
                     else:
                         r = ~ODD
-                    e0, e1, e2, e3, e4, e5 = ~n0, ~n1, ~n2, ~n3, ~n4, ~n5
-                    # axis a holds a head-on pair (a_a), one particle (x_a) or any (o_a)
-                    o0, o1, o2 = n0 | n3, n1 | n4, n2 | n5
-                    d0 = n0 & n3 & ~(o1 | o2)
-                    d1 = n1 & n4 & ~(o0 | o2)
-                    d2 = n2 & n5 & ~(o0 | o1)
-                    # triple: one particle per axis, alternating links (n0 = n2 = n4)
-                    tr = (n0 ^ n3) & (n1 ^ n4) & (n2 ^ n5) & ~((n0 ^ n2) | (n2 ^ n4))
-                    nr = ~r
-                    f0 = tr | d0 | (r & d2) | (nr & d1)
-                    f1 = tr | d1 | (r & d0) | (nr & d2)
-                    f2 = tr | d2 | (r & d1) | (nr & d0)
-                    c0, c1, c2, c3, c4, c5 = n0 ^ f0, n1 ^ f1, n2 ^ f2, n3 ^ f0, n4 ^ f1, n5 ^ f2
-                    c6 = n6
-                    if model == 3:  # FHP-II: rest + single i <-> pair {i-1, i+1}
-                        nr6 = ~n6
-                        x0 = (n6 & n0 & e1 & e2 & e3 & e4 & e5) | (nr6 & n5 & n1 & e0 & e2 & e3 & e4)
-                        x1 = (n6 & n1 & e0 & e2 & e3 & e4 & e5) | (nr6 & n0 & n2 & e1 & e3 & e4 & e5)
-                        x2 = (n6 & n2 & e0 & e1 & e3 & e4 & e5) | (nr6 & n1 & n3 & e0 & e2 & e4 & e5)
-                        x3 = (n6 & n3 & e0 & e1 & e2 & e4 & e5) | (nr6 & n2 & n4 & e0 & e1 & e3 & e5)
-                        x4 = (n6 & n4 & e0 & e1 & e2 & e3 & e5) | (nr6 & n3 & n5 & e0 & e1 & e2 & e4)
-                        x5 = (n6 & n5 & e0 & e1 & e2 & e3 & e4) | (nr6 & n4 & n0 & e1 & e2 & e3 & e5)
-                        c0 ^= x0 | x1 | x5
-                        c1 ^= x1 | x2 | x0
-                        c2 ^= x2 | x3 | x1
-                        c3 ^= x3 | x4 | x2
-                        c4 ^= x4 | x5 | x3
-                        c5 ^= x5 | x0 | x4
-                        c6 = n6 ^ (x0 | x1 | x2 | x3 | x4 | x5)
-                else:
-                    c0, c1, c2, c3, c4, c5, c6 = n0, n1, n2, n3, n4, n5, n6
-                sw = solid[j, w]
-                fl = ~sw
-                if sw != Z:
-                    c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
-                    c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
-                    c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
-                    c6 = (c6 & fl) | (n6 & sw)
-                if nf > 0:
-                    m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
-                    c3, c0 = c3 ^ m, c0 ^ m
-                if nwd > 0:
-                    mv = moving[j, w] & bern(idx, keys, 17, wdig, nwd)
-                    m = c2 & ~c1 & mv
-                    c2, c1 = c2 ^ m, c1 ^ m
-                    m = c4 & ~c5 & mv
-                    c4, c5 = c4 ^ m, c5 ^ m
-                n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
-                if acc:
-                    counts[1, 0, j] += popc(n0)
-                    counts[1, 1, j] += popc(n1)
-                    counts[1, 2, j] += popc(n2)
-                    counts[1, 3, j] += popc(n3)
-                    counts[1, 4, j] += popc(n4)
-                    counts[1, 5, j] += popc(n5)
-                    if rest:
-                        counts[1, 6, j] += popc(n6)
-            dst[0, j, w], dst[1, j, w], dst[2, j, w] = n0, n1, n2
-            dst[3, j, w], dst[4, j, w], dst[5, j, w] = n3, n4, n5
-            if rest:
-                dst[6, j, w] = n6
+                    c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
+                    sw = solid[j, w - 1]
+                    fl = ~sw
+                    if sw != Z:
+                        c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
+                        c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
+                        c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
+                        c6 = (c6 & fl) | (n6 & sw)
+                    if nf > 0:
+                        m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                        c3, c0 = c3 ^ m, c0 ^ m
+                    if nwd > 0:
+                        mv = moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                        m = c2 & ~c1 & mv
+                        c2, c1 = c2 ^ m, c1 ^ m
+                        m = c4 & ~c5 & mv
+                        c4, c5 = c4 ^ m, c5 ^ m
+                    n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
+                dst[0, s, w], dst[1, s, w], dst[2, s, w] = n0, n1, n2
+                dst[3, s, w], dst[4, s, w], dst[5, s, w] = n3, n4, n5
+                if rest:
+                    dst[6, s, w] = n6
+            ghosts(dst, s)
+            if acc and collide:
+                row_counts(src, dst, s, j, off, nbits, counts)
+
 
 def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
-             fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
-    ny, nw = src.shape[1], src.shape[2]
-    for j in nb.prange(ny):
-        r0, r1, r2, r3 = j, j, j, j
-        s0, s1, s2, s3 = 0, 0, 0, 0
+             fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work):
+    """One sweep of the square lattice (see _sweep_tri; one block of rows): HPP's pair flip,
+    bounce-back, forcing (2 -> 0) and the moving-wall drive."""
+    nbits, ns, W = src.shape
+    nw = W - 2
+    s2 = src.reshape(nbits, ns * W)
+    d2 = dst.reshape(nbits, ns * W)
+    a2 = aux.reshape(aux.shape[0], ns * W)
+    for q in nb.prange(work.shape[0]):
+        kind, sa, se, ja = work[q, 0], work[q, 2], work[q, 3], work[q, 4]
+        o0 = o1 = o2 = o3 = 0
+        x0 = x1 = x2 = x3 = 0
         if stream:
-            r0, r1, r2, r3 = (j - dy[0]) % ny, (j - dy[1]) % ny, (j - dy[2]) % ny, (j - dy[3]) % ny
-            s0, s1, s2, s3 = dx[0, 0], dx[0, 1], dx[0, 2], dx[0, 3]
-        for w in range(nw):
-            wm = w - 1 if w > 0 else nw - 1
-            wp = w + 1 if w < nw - 1 else 0
-            n0 = pull(src, 0, r0, w, wm, wp, s0)
-            n1 = pull(src, 1, r1, w, wm, wp, s1)
-            n2 = pull(src, 2, r2, w, wm, wp, s2)
-            n3 = pull(src, 3, r3, w, wm, wp, s3)
-            if collide:
-                idx = np.uint64(j * nw + w)
+            o0, o1, o2, o3 = offs[0, 0], offs[0, 1], offs[0, 2], offs[0, 3]
+            x0, x1, x2, x3 = dxs[0, 0], dxs[0, 1], dxs[0, 2], dxs[0, 3]
+        off = (o0, o1, o2, o3)
+        if kind == 0 and collide and model == 1:
+            g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
+            sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3))
+            offw = (o0 * W, o1 * W, o2 * W, o3 * W)
+            if nf > 0:
+                bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+                flat_sq(s2, d2, a2, g0, g1, offw, sh, nf)
+            else:
+                flat_sq(s2, d2, a2, g0, g1, offw, sh, 0)
+            for s in range(sa, se):
+                ghosts(dst, s)
                 if acc:
-                    counts[0, 0, j] += popc(n0)
-                    counts[0, 1, j] += popc(n1)
-                    counts[0, 2, j] += popc(n2)
-                    counts[0, 3, j] += popc(n3)
-                if model == 1:
-                    p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
-                    c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
-                else:
-                    c0, c1, c2, c3 = n0, n1, n2, n3
-                sw = solid[j, w]
-                fl = ~sw
-                if sw != Z:
-                    c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
-                    c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
-                if nf > 0:
-                    m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
-                    c2, c0 = c2 ^ m, c0 ^ m
-                if nwd > 0:
-                    m = c2 & ~c0 & moving[j, w] & bern(idx, keys, 17, wdig, nwd)
-                    c2, c0 = c2 ^ m, c0 ^ m
-                n0, n1, n2, n3 = c0, c1, c2, c3
-                if acc:
-                    counts[1, 0, j] += popc(n0)
-                    counts[1, 1, j] += popc(n1)
-                    counts[1, 2, j] += popc(n2)
-                    counts[1, 3, j] += popc(n3)
-            dst[0, j, w], dst[1, j, w], dst[2, j, w], dst[3, j, w] = n0, n1, n2, n3
+                    row_counts(src, dst, s, ja + s - sa, off, nbits, counts)
+        for s in range(sa, se if kind != 0 or not collide or model != 1 else sa):
+            j = ja + s - sa
+            r0, r1, r2, r3 = s + o0, s + o1, s + o2, s + o3
+            for w in range(1, nw + 1):
+                wm, wp = w - 1, w + 1
+                n0 = pull(src, 0, r0, w, wm, wp, x0)
+                n1 = pull(src, 1, r1, w, wm, wp, x1)
+                n2 = pull(src, 2, r2, w, wm, wp, x2)
+                n3 = pull(src, 3, r3, w, wm, wp, x3)
+                if collide:
+                    idx = np.uint64(s * W + w)
+                    if model == 1:
+                        p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
+                        c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
+                    else:
+                        c0, c1, c2, c3 = n0, n1, n2, n3
+                    sw = solid[j, w - 1]
+                    fl = ~sw
+                    if sw != Z:
+                        c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
+                        c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
+                    if nf > 0:
+                        m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                        c2, c0 = c2 ^ m, c0 ^ m
+                    if nwd > 0:
+                        m = c2 & ~c0 & moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                        c2, c0 = c2 ^ m, c0 ^ m
+                    n0, n1, n2, n3 = c0, c1, c2, c3
+                dst[0, s, w], dst[1, s, w], dst[2, s, w], dst[3, s, w] = n0, n1, n2, n3
+            ghosts(dst, s)
+            if acc and collide:
+                row_counts(src, dst, s, j, off, nbits, counts)
+
 
 @nb.njit(parallel=True, cache=True)
 def copy_kernel(a, b):
@@ -380,13 +388,22 @@ def copy_kernel(a, b):
         b[i] = a[i]
 
 
+def _renamed(f, name):
+    """f under another name. numba's disk cache is keyed by a function's name, line and
+    signature, not by its flags: a serial and a parallel build of ONE function object would
+    share one entry and load each other's code."""
+    g = types.FunctionType(f.__code__.replace(co_name=name, co_qualname=name), f.__globals__, name,
+                           f.__defaults__, f.__closure__)
+    g.__qualname__, g.__doc__ = name, f.__doc__
+    return g
+
 
 # one serial and one threaded build of each sweep (a serial build compiles faster; prange is
 # range there)
 sweep_tri = nb.njit(cache=True)(_sweep_tri)
 sweep_sq = nb.njit(cache=True)(_sweep_sq)
-sweep_tri_par = nb.njit(parallel=True, cache=True)(_sweep_tri)
-sweep_sq_par = nb.njit(parallel=True, cache=True)(_sweep_sq)
+sweep_tri_par = nb.njit(parallel=True, cache=True)(_renamed(_sweep_tri, "_sweep_tri_par"))
+sweep_sq_par = nb.njit(parallel=True, cache=True)(_renamed(_sweep_sq, "_sweep_sq_par"))
 
 
 @nb.njit(cache=True)
@@ -398,63 +415,88 @@ def step_keys(seed, t, keys):
 
 
 @nb.njit(cache=True)
-def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest,
-                acc, counts):
-    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
-    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc,
+          counts, work):
+    """n steps from pre-collision stored planes a (b: scratch; lattice_gas_bits): collide at t0,
+    then stream + collide for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two
+    buffers, swapped or not. (sweep_tri)"""
     keys = np.empty(33, np.uint64)
-    frow = np.empty((1, a.shape[1] + 1, a.shape[2]), np.uint64)  # forcing words, spare row
+    aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
+    nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        ghost_rows(a, nblk)
         a, b = b, a
-    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(a, nblk)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
-    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
-    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc,
+          counts, work):
+    """n steps from pre-collision stored planes a (b: scratch; lattice_gas_bits): collide at t0,
+    then stream + collide for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two
+    buffers, swapped or not. (sweep_tri_par)"""
     keys = np.empty(33, np.uint64)
-    frow = np.empty((1, a.shape[1] + 1, a.shape[2]), np.uint64)  # forcing words, spare row
+    aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
+    nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        ghost_rows(a, nblk)
         a, b = b, a
-    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts, frow)
+    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(a, nblk)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
-    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
-    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc,
+          counts, work):
+    """n steps from pre-collision stored planes a (b: scratch; lattice_gas_bits): collide at t0,
+    then stream + collide for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two
+    buffers, swapped or not. (sweep_sq)"""
     keys = np.empty(33, np.uint64)
+    aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
+    nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        ghost_rows(a, nblk)
         a, b = b, a
-    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(a, nblk)
     return a, b
 
 
 @nb.njit(cache=True)
-def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts):
-    """n steps from pre-collision planes a (b: scratch): collide at t0, then stream + collide
-    for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two buffers, swapped or not."""
+def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc,
+          counts, work):
+    """n steps from pre-collision stored planes a (b: scratch; lattice_gas_bits): collide at t0,
+    then stream + collide for t0+1 .. t0+n-1, then stream. Returns (result, scratch): the two
+    buffers, swapped or not. (sweep_sq_par)"""
     keys = np.empty(33, np.uint64)
+    aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
+    nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        ghost_rows(a, nblk)
         a, b = b, a
-    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dx, dy, rest, acc, counts)
+    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    ghost_rows(a, nblk)
     return a, b
