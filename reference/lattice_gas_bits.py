@@ -129,7 +129,7 @@ def work_list(special: np.ndarray, nblk: int, nw: int, chunk_words: int = 2048) 
     """(n, 5) int64 work items (kind, block, first stored row, end, first lattice row): runs of
     rows of one block, kind 0 without a special row (the flat vectorised loop), kind 1 with only
     special ones (solid or driving sites: the word loop), cut to about chunk_words words each so
-    that threads share the work. special: (ny,) bool."""
+    that threads share the work; in lattice order. special: (ny,) bool."""
     ny = special.shape[0]
     h = ny // nblk
     rows = max(1, chunk_words // (nw + 2))
@@ -144,4 +144,7 @@ def work_list(special: np.ndarray, nblk: int, nw: int, chunk_words: int = 2048) 
             s0 = b * (h + 2) + 1
             items.append((int(sp[i]), b, s0 + i, s0 + e, nblk * i + b))
             i = e
+    # in lattice order, both blocks interleaved: the threads' static shares are then bands of
+    # the lattice, and a thread's pulls from the other block mostly read rows it wrote itself
+    items.sort(key=lambda it: (it[4], it[1]))
     return np.array(items, np.int64)

@@ -88,3 +88,21 @@ def test_storage_round_trip_and_counters():
         c = B.word_counters(6, 4, nblk)
         assert len(np.unique(c)) == c.size
         assert np.array_equal(st[0].reshape(-1)[c.astype(np.int64)], planes[0])
+
+
+def test_throughput_benchmark_quick():
+    """`partival bench lattice_gas` in quick mode: both models, both engines, every thread count
+    asserted identical to the look-up table inside the benchmark; rates and ceiling fractions
+    are measured numbers (never asserted: benchmarks, not timed tests)."""
+    from validate.benchmarks.lattice_gas import lattice_gas_benchmark
+
+    out = lattice_gas_benchmark(True)
+    rows = out["rows"]
+    assert {(r["model"], r["implementation"].split()[0]) for r in rows} == {
+        ("fhp1", "lut"), ("fhp1", "bit-sliced"), ("hpp", "lut"), ("hpp", "bit-sliced")}
+    for r in rows:
+        assert r["site_updates_per_s"] > 0 and np.isfinite(r["site_updates_per_s"])
+        if r["implementation"].startswith("bit"):
+            assert r["identical"] is True
+            assert r["fraction_of_ceiling"] > 0 and r["with_counts_per_s"] > 0
+            assert r["lattice_MiB"] > 0

@@ -50,17 +50,20 @@ def bandwidth(threads, mib=256, repeats=5) -> float:
     return 2 * a.nbytes / float(np.median(times)), 2 * a.nbytes / float(np.median(cpu))
 
 
-def _rate(engine, steps, repeats, threads=1):
-    """(median wall s, min wall s, median CPU s / threads) of `steps` steps after a warm-up.
-    The CPU-time figure is what the wall time would be on otherwise idle cores."""
-    engine.advance(0, 2)  # warm-up
-    times, cpu = [], []
+def _rate(engine, steps, repeats, threads=1, counts=None):
+    """(median wall s, min wall s, median CPU s / threads, median busy cores) of `steps` steps
+    after a warm-up. The CPU-time figure is what the wall time would be on otherwise idle cores
+    if every thread was busy; busy cores (CPU time / wall time) says whether they were."""
+    engine.advance(0, 2, counts)  # warm-up
+    times, cpu, busy = [], [], []
     for r in range(repeats):
         t0, c0 = time.perf_counter(), time.process_time()
-        engine.advance(2 + r * steps, steps)
-        times.append(time.perf_counter() - t0)
-        cpu.append((time.process_time() - c0) / threads)
-    return float(np.median(times)), float(np.min(times)), float(np.median(cpu))
+        engine.advance(2 + r * steps, steps, counts)
+        wall, used = time.perf_counter() - t0, time.process_time() - c0
+        times.append(wall)
+        cpu.append(used / threads)
+        busy.append(used / wall)
+    return float(np.median(times)), float(np.min(times)), float(np.median(cpu)), float(np.median(busy))
 
 
 def measure(model, n, threads, quick):
@@ -72,10 +75,10 @@ def measure(model, n, threads, quick):
     rows = []
     lut = lg.LutEngine(sys_, cells.copy(), seed=7)
     lut_steps = 1 if n >= 4096 or quick else 3
-    med, best, cpu = _rate(lut, lut_steps, 1 if quick else 3)
+    med, best, cpu, busy = _rate(lut, lut_steps, 1 if quick else 3)
     rows.append(dict(model=model, size=f"{n}^2", implementation="lut (numpy)", threads=1,
                      site_updates_per_s=sites * lut_steps / med, best_per_s=sites * lut_steps / best,
-                     cpu_per_s=sites * lut_steps / cpu,
+                     cpu_per_s=sites * lut_steps / cpu, busy_cores=busy,
                      bytes_per_site=None, fraction_of_ceiling=None, identical="reference"))
     ref = lg.LutEngine(sys_, cells.copy(), seed=7)
     ref.advance(0, 3)
@@ -86,10 +89,15 @@ def measure(model, n, threads, quick):
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
         eng = lg.BitEngine(sys_, cells.copy(), 7, th)
         steps = max(4, int((2e8 if quick else 2e9) / sites))
-        med, best, cpu = _rate(eng, steps, 3, th)
+        med, best, cpu, busy = _rate(eng, steps, 3, th)
+        # the same with per-row link counts accumulated every step (what the cases run)
+        counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
+        cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
         rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
                          site_updates_per_s=sites * steps / med, best_per_s=sites * steps / best,
-                         cpu_per_s=sites * steps / cpu,
+                         cpu_per_s=sites * steps / cpu, busy_cores=busy,
+                         with_counts_per_s=sites * steps / cmed,
+                         lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
                          bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, identical=same))
     return rows
 
@@ -123,8 +131,14 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t][0] / 1e9:.2f} GB/s wall-clock, "
              f"{bw[t][1] / 1e9:.2f} GB/s per CPU time / threads" for t in threads]
     notes.append("cpu_* columns: rates from the process CPU time divided by the threads, i.e. the wall "
-                 "time the run would take on otherwise idle cores; on a shared machine they are the "
-                 "meaningful ones, fraction = bytes x rate / bandwidth measured the same way")
+                 "time the run would take on otherwise idle cores if every thread was busy; busy_cores "
+                 "(CPU time / wall time) says whether they were: about 1 per thread, or the threads "
+                 "waited and the cpu_* columns overstate the rate")
+    notes.append("lattice_MiB: both stored buffers; a lattice that fits the caches (this machine: "
+                 "L2 per core and a shared L3, `lscpu`) can run above the copy bandwidth of a 256 MiB "
+                 "array, i.e. a fraction above 1")
+    notes.append("with_counts_per_s: the bit-sliced engine with the per-row link counts accumulated "
+                 "every step, as the cases run it (the other rates: the automaton alone)")
     notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
                  "end of the run (other processes share the cores: a load above the core count makes "
                  "the 2-thread rows and the bandwidth unreliable)")
@@ -133,6 +147,7 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     if quick:
         notes.append("quick mode: 1024^2 only, fewer steps")
     cols = ["model", "size", "implementation", "threads", "site_updates_per_s", "best_per_s",
-            "cpu_per_s", "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
-            "fraction_of_ceiling", "best_fraction", "cpu_ceiling_GB_per_s", "cpu_fraction", "identical"]
+            "cpu_per_s", "busy_cores", "with_counts_per_s", "speedup_vs_lut", "bytes_per_site", "memory_GB_per_s", "ceiling_GB_per_s",
+            "fraction_of_ceiling", "best_fraction", "cpu_ceiling_GB_per_s", "cpu_fraction", "lattice_MiB",
+            "identical"]
     return {"columns": cols, "rows": [{c: r.get(c) for c in cols} for r in rows], "notes": notes}
