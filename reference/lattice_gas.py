@@ -98,6 +98,15 @@ def fhp2(p, system):
     return dict(table=R.fhp_table("fhp2"), code=3, chirality=p["chirality"])
 
 
+@fx.term("lattice_gas", "collision", "fhp3", stage="collide",
+         params={"chirality": Field("str", "random", "choice between two outcomes of a class",
+                                    ("random", "alternating"))})
+def fhp3(p, system):
+    """FHP-III: collision-saturated, every state goes to another of its (mass, momentum)
+    class (look-up-table engine only)."""
+    return dict(table=R.fhp3_table(), code=4, chirality=p["chirality"])
+
+
 @fx.term("lattice_gas", "walls", "channel", stage="boundary",
          params={"moving_probability": Field("float", 0.0, "top wall drive: probability per "
                                              "wall site and step of the +x move", low=0.0, high=1.0,
@@ -146,7 +155,8 @@ class System:
         by = {t.spec.effect: t for t in self.terms}
         coll = by.get("collision")
         if coll is not None:
-            need = {"hpp": ("square", 4), "fhp1": ("triangular", 6), "fhp2": ("triangular", 7)}[coll.spec.model]
+            need = {"hpp": ("square", 4), "fhp1": ("triangular", 6), "fhp2": ("triangular", 7),
+                    "fhp3": ("triangular", 7)}[coll.spec.model]
             if (self.lat.name, self.lat.nbits) != need:
                 raise SceneError(path, "effects.collision.model",
                                  f"{coll.spec.model!r} needs the {need[0]} lattice with {need[1]} bits, "
@@ -155,6 +165,9 @@ class System:
         self.table = coll.table if coll else np.tile(np.arange(n, dtype=np.uint8), (2, 1))
         self.code = coll.code if coll else 0
         self.chirality = coll.chirality if coll else "random"
+        if self.code == 4 and scene.time["implementation"] == "bitsliced":
+            raise SceneError(path, "time.implementation", "the bit-sliced engine implements hpp, fhp1 "
+                             "and fhp2; fhp3 runs on 'lut' (valid: 'lut', 'bitsliced')")
         walls = by.get("walls")
         self.solid = walls.solid if walls else np.zeros(self.shape, bool)
         self.moving = walls.moving if walls else np.zeros(self.shape, bool)
@@ -391,7 +404,7 @@ def preflight(scene) -> list[Limit]:
     if ini["flow"] == "sound_wave":
         limits.append(Limit("initial.amplitude", a, min(1 / ini["d"] - 1, 1.0),
                             "occupation d (1 + A cos) must stay in [0, 1]"))
-    if system.force_digits and system.code in (2, 3):
+    if system.force_digits and system.code in (2, 3, 4):
         p, d = R.used_probability(system.force_digits), ini["d"]
         nu = R.boltzmann_viscosity(system.table, lat, d)
         h = (scene.geometry["ny"] - 2) * lat.row_height

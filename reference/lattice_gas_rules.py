@@ -124,7 +124,45 @@ def fhp_table(model: str) -> np.ndarray:
     return t
 
 
-TABLES = {"hpp": hpp_table, "fhp1": lambda: fhp_table("fhp1"), "fhp2": lambda: fhp_table("fhp2")}
+def fhp3_table() -> np.ndarray:
+    """FHP-III, the collision-saturated FHP model with a rest particle (Frisch et al. 1987
+    Sec. 2; d'Humieres & Lallemand 1986), T[r, s], shape (2, 128): every state whose class
+    (mass, momentum) has other members goes to one of them. Classes of 2 swap; classes of 3
+    (non-zero momentum) go round the class, forward for r = 1 and backward for r = 0, so that
+    averaged over r each other member is reached with probability 1/2. The two zero-momentum
+    classes of 5 (mass 3: the triples {0,2,4}, {1,3,5} and the head-on pairs with a rest
+    particle {a, a+3, 6}; mass 4: their complements) exchange the triples and rotate the pairs
+    by +-60 degrees (r = 1: +60), a choice invariant under the lattice's rotations: a cyclic
+    order through all five members gives the same viscosity along x but an anisotropic
+    collision operator (tests/test_lattice_gas.py). Each T[r] is a permutation (semi-detailed
+    balance), and the rule contains FHP-II's collisions and their particle-hole duals."""
+    lat = triangular(True)
+    mass, (mx, my) = mass_table(lat), momentum_tables(lat)
+    classes: dict[tuple, list[int]] = {}
+    for s in range(128):
+        classes.setdefault((int(mass[s]), int(mx[s]), int(my[s])), []).append(s)
+    t = np.tile(np.arange(128, dtype=np.uint8), (2, 1))
+    for members in classes.values():
+        n = len(members)
+        if n == 5:
+            dual = members[0] != _state([0, 2, 4]) and _state([0, 2, 4]) not in members
+            flip = (lambda x: 127 ^ x) if dual else (lambda x: x)
+            tri = [flip(_state([0, 2, 4])), flip(_state([1, 3, 5]))]
+            pairs = [flip(_state([a, a + 3, 6])) for a in range(3)]
+            assert sorted(tri + pairs) == members
+            t[:, tri[0]], t[:, tri[1]] = tri[1], tri[0]
+            for a in range(3):
+                t[1, pairs[a]], t[0, pairs[a]] = pairs[(a + 1) % 3], pairs[(a + 2) % 3]
+        elif n in (2, 3):
+            for i, s in enumerate(members):
+                t[1, s], t[0, s] = members[(i + 1) % n], members[(i - 1) % n]
+        else:
+            assert n == 1, n
+    return t
+
+
+TABLES = {"hpp": hpp_table, "fhp1": lambda: fhp_table("fhp1"), "fhp2": lambda: fhp_table("fhp2"),
+          "fhp3": fhp3_table}
 
 
 def bounce_back_table(lat: Lattice) -> np.ndarray:

@@ -12,7 +12,8 @@ from reference.preflight import enforce
 from reference.schema import SceneError
 from validate.analytic import lattice_gas as an
 
-MODELS = {"hpp": R.square(), "fhp1": R.triangular(False), "fhp2": R.triangular(True)}
+MODELS = {"hpp": R.square(), "fhp1": R.triangular(False), "fhp2": R.triangular(True),
+          "fhp3": R.triangular(True)}
 
 
 def make(lattice="triangular", model="fhp1", rest=False, nx=64, ny=16, d=0.3, steps=200,
@@ -48,14 +49,49 @@ def test_collision_tables_conserve_mass_and_momentum_for_every_state(model):
         assert sorted(out) == list(states), f"{model} r={r}: not a permutation (semi-detailed balance)"
 
 
-@pytest.mark.parametrize("model,changed", [("hpp", 2), ("fhp1", 3 + 2), ("fhp2", 2 * (3 + 2) + 12)])
+@pytest.mark.parametrize("model,changed", [("hpp", 2), ("fhp1", 3 + 2), ("fhp2", 2 * (3 + 2) + 12),
+                                           ("fhp3", 12 * 2 + 14 * 3 + 2 * 5)])
 def test_only_the_listed_collisions_change_a_state(model, changed):
     """HPP: 2 head-on states; FHP-I: 3 pairs + 2 triples; FHP-II: those with and without a rest
-    particle, plus 6 rest+single and 6 pairs at 120 degrees."""
+    particle, plus 6 rest+single and 6 pairs at 120 degrees; FHP-III: every state of a class
+    (mass, momentum) with more than one member (12 classes of 2, 14 of 3, 2 of 5)."""
     table = R.TABLES[model]()
     states = np.arange(table.shape[1])
     for r in (0, 1):
         assert int((table[r] != states).sum()) == changed, (model, r, int((table[r] != states).sum()))
+
+
+def test_fhp3_is_saturated_self_dual_and_contains_fhp2():
+    """FHP-III: a state with another member in its (mass, momentum) class always changes; the
+    particle-hole dual of an outcome is an outcome of the dual state; wherever FHP-II collides,
+    FHP-III has the same two outcomes."""
+    lat, t3, t2 = MODELS["fhp3"], R.fhp3_table(), R.fhp_table("fhp2")
+    mass, (mx, my) = R.mass_table(lat), R.momentum_tables(lat)
+    key = mass * 10000 + (mx + 50) * 100 + (my + 50)
+    size = {k: int((key == k).sum()) for k in np.unique(key)}
+    for s in range(128):
+        outs = {int(t3[0, s]), int(t3[1, s])}
+        assert (s in outs) == (size[key[s]] == 1), s
+        assert {127 ^ int(t3[r, 127 ^ s]) for r in (0, 1)} == outs, s
+        if t2[0, s] != s or t2[1, s] != s:
+            assert {int(t2[0, s]), int(t2[1, s])} == outs, s
+
+
+def test_fhp3_symmetric_choice_matters_for_isotropy():
+    """Going round a zero-momentum class of 5 in state order (instead of exchanging the triples
+    and rotating the pairs) keeps the axis viscosity but breaks isotropy: the shear mode is no
+    longer an eigenvector and the diagonal viscosity differs."""
+    lat, t = MODELS["fhp3"], R.fhp3_table().copy()
+    mass, (mx, my) = R.mass_table(lat), R.momentum_tables(lat)
+    for m in (3, 4):
+        members = [s for s in range(128) if mass[s] == m and mx[s] == 0 and my[s] == 0]
+        assert len(members) == 5
+        for i, s in enumerate(members):
+            t[1, s], t[0, s] = members[(i + 1) % 5], members[(i - 1) % 5]
+    d = 0.3
+    assert R.boltzmann_viscosity(t, lat, d) == pytest.approx(float(an.nu_fhp3(d)), rel=1e-12)
+    assert R.shear_eigenvalue(t, lat, d)[1] > 1e-2
+    assert abs(R.boltzmann_viscosity(t, lat, d, "diagonal") / float(an.nu_fhp3(d)) - 1) > 0.03
 
 
 def test_fhp_head_on_pairs_take_both_rotations():
@@ -86,7 +122,7 @@ def test_wall_and_forcing_tables(model):
 
 @pytest.mark.parametrize("d", [0.1, 0.2, 0.3, 0.45, 0.6, 0.8])
 def test_table_viscosities_equal_the_published_formulas(d):
-    for model, formula in (("fhp1", an.nu_fhp1), ("fhp2", an.nu_fhp2)):
+    for model, formula in (("fhp1", an.nu_fhp1), ("fhp2", an.nu_fhp2), ("fhp3", an.nu_fhp3)):
         lat, table = MODELS[model], R.TABLES[model]()
         for frame in ("axis", "diagonal"):  # isotropy: the same eigenvalue in both frames
             lam, residual = R.shear_eigenvalue(table, lat, d, frame)
@@ -102,7 +138,7 @@ def test_table_viscosities_equal_the_published_formulas(d):
 # --- dynamics, bitwise --------------------------------------------------------------------
 
 @pytest.mark.parametrize("lattice,model,rest", [("square", "hpp", False), ("triangular", "fhp1", False),
-                                                ("triangular", "fhp2", True)])
+                                                ("triangular", "fhp2", True), ("triangular", "fhp3", True)])
 def test_mass_and_momentum_conserved_bitwise_over_many_steps(lattice, model, rest):
     sc = make(lattice, model, rest, steps=600, d=0.4, amplitude=0.2)
     sys_ = lg.System(sc)
@@ -185,6 +221,7 @@ def test_only_declared_effects_are_built():
     (dict(lattice="triangular", model="fhp2", rest=False), "effects.collision.model"),
     (dict(lattice="square", model="hpp", rest=True), "geometry.rest_particles"),
     (dict(direction="diagonal"), "initial.direction"),
+    (dict(model="fhp3", rest=True, impl="bitsliced"), "time.implementation"),
 ])
 def test_bad_input_names_the_key(kwargs, key):
     with pytest.raises(SceneError) as e:

@@ -98,11 +98,13 @@ def _density_sweep(scene, out, quick):
     rows = []
     b = scene.geometry["ny"] - 2
     h2 = (b * lg.R.SQ3_2) ** 2
-    nbits = 7 if model == "fhp2" else 6
+    nbits = 7 if model in ("fhp2", "fhp3") else 6
+    # FHP-III runs in the look-up-table engine only: half the seeds (error bars about 1.4 x)
+    ens = {"time.ensemble": max(1, scene.time["ensemble"] // 2)} if model == "fhp3" and not quick else {}
     for i, d in enumerate(ds):
         nu_t = an.viscosity(model, d)
         p = 0.08 * 8 * nu_t * nbits / (2 * (1 - d) * h2)  # centre-line velocity about 0.08
-        s = scene.override({"initial.d": d, "effects.forcing.probability": p, "initial.seed": 20 + i})
+        s = scene.override({"initial.d": d, "effects.forcing.probability": p, "initial.seed": 20 + i} | ens)
         traj = lg.simulate(s)
         nu = ob.poiseuille_viscosity(traj, s)
         rows.append((d, nu, nu * ob.poiseuille_viscosity_error(traj, s), nu_t, nu / nu_t))
@@ -110,8 +112,10 @@ def _density_sweep(scene, out, quick):
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(dd, an.nu_fhp1(dd), "k-", label="FHP-I: 1/(12 d (1-d)^3) - 1/8")
     ax.plot(dd, an.nu_fhp2(dd), "k--", label="FHP-II: 1/(28 d (1-d)^3 (1-4d/7)) - 1/8")
+    ax.plot(dd, an.nu_fhp3(dd), "k:", label="FHP-III: 1/(28 d (1-d) (1-8d(1-d)/7)) - 1/8")
     r = np.array(rows)
-    ax.errorbar(r[:, 0], r[:, 1], yerr=r[:, 2], fmt="o", label=f"{ {'fhp1': 'FHP-I', 'fhp2': 'FHP-II'}[model]} Poiseuille fit (1 sigma)")
+    name = {"fhp1": "FHP-I", "fhp2": "FHP-II", "fhp3": "FHP-III"}[model]
+    ax.errorbar(r[:, 0], r[:, 1], yerr=r[:, 2], fmt="o", label=f"{name} Poiseuille fit (1 sigma)")
     ax.set_ylim(0, 2.5)
     ax.set_xlabel("d = rho / nbits")
     ax.set_ylabel("kinematic viscosity nu (lattice units)")
