@@ -206,9 +206,11 @@ def chirality_bits(system, seed, t):
 def collide(system, cells, seed, t):
     """The collision phase of step t on pre-collision states cells (ny, nx) uint8."""
     ny, nx = system.shape
-    nw = nx // 64
-    out = system.table[chirality_bits(system, seed, t), cells]
-    out = np.where(system.solid, system.bounce[cells], out)
+    # T[r, s] as one flat look-up (r 2^nbits + s): one gather instead of a 2-d fancy index
+    index = (chirality_bits(system, seed, t).astype(np.intp) << system.lat.nbits) | cells
+    out = np.take(system.table.reshape(-1), index)
+    if system.solid.any():
+        out = np.where(system.solid, system.bounce[cells], out)
     if system.force_digits:
         b = R.unpack_bits(R.bernoulli_words(seed, t, 1, system.counters, system.force_digits), nx).astype(bool)
         out = np.where(b & ~system.solid, system.force[out], out)

@@ -271,8 +271,8 @@ def bernoulli_words(seed, step, stream0, counters, digits) -> np.ndarray:
 
 def unpack_bits(words: np.ndarray, nx: int) -> np.ndarray:
     """(ny, nw) uint64 -> (ny, nx) uint8 of bit (i mod 64) of word i // 64."""
-    i = np.arange(nx)
-    return ((words[:, i // 64] >> (i % 64).astype(np.uint64)) & np.uint64(1)).astype(np.uint8)
+    little = np.ascontiguousarray(words, dtype="<u8")  # byte 0 holds bits 0-7
+    return np.unpackbits(little.view(np.uint8), axis=-1, bitorder="little")[:, :nx]
 
 
 # --- Boltzmann (mean-field) viscosity from a table (Frisch et al. 1987 Sec. 6; Henon 1987) ---
