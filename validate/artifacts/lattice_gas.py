@@ -116,7 +116,8 @@ def _density_sweep(scene, out, quick):
     r = np.array(rows)
     name = {"fhp1": "FHP-I", "fhp2": "FHP-II", "fhp3": "FHP-III"}[model]
     ax.errorbar(r[:, 0], r[:, 1], yerr=r[:, 2], fmt="o", label=f"{name} Poiseuille fit (1 sigma)")
-    ax.set_ylim(0, 2.5)
+    ax.set_yscale("log")  # FHP-III's viscosity is a tenth of FHP-I's
+    ax.set_ylim(0.05, 5)
     ax.set_xlabel("d = rho / nbits")
     ax.set_ylabel("kinematic viscosity nu (lattice units)")
     ax.legend(fontsize=8)
