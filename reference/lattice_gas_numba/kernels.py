@@ -232,6 +232,84 @@ def row_counts(src, dst, s, j, off, nlinks, counts):
         counts[1, k, j] += q
 
 
+@nb.njit(cache=True)
+def item_tri(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, solid, moving,
+             fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work):
+    """Work item q of a sweep (see _sweep_tri): one compiled function that the serial and the
+    threaded sweeps both call, so that the parallel build's loop body stays small (numba's
+    parfor passes on the whole inlined body took minutes to compile)."""
+    nbits, W = src.shape[0], src.shape[2]
+    nw = W - 2
+    nblk = offs.shape[0]
+    kind, b, sa, se, ja = work[q, 0], work[q, 1], work[q, 2], work[q, 3], work[q, 4]
+    o0 = o1 = o2 = o3 = o4 = o5 = 0
+    x0 = x1 = x2 = x3 = x4 = x5 = 0
+    if stream:
+        o0, o1, o2, o3, o4, o5 = offs[b, 0], offs[b, 1], offs[b, 2], offs[b, 3], offs[b, 4], offs[b, 5]
+        x0, x1, x2, x3, x4, x5 = dxs[b, 0], dxs[b, 1], dxs[b, 2], dxs[b, 3], dxs[b, 4], dxs[b, 5]
+    off = (o0, o1, o2, o3, o4, o5, 0)
+    if kind == 0 and collide:
+        g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
+        sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3), shifts(x4), shifts(x5))
+        ralt = ODD if (b + t) % 2 == 0 else ~ODD  # every row of block b has parity b
+        offw = (o0 * W, o1 * W, o2 * W, o3 * W, o4 * W, o5 * W)
+        if nf > 0:
+            bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+        if model == 2 and not rest and nf == 0:  # FHP-I: flags as constants
+            flat_tri(s2, d2, a2, g0, g1, offw, sh, 2, chir, ralt, keys[0], False, 0)
+        else:
+            flat_tri(s2, d2, a2, g0, g1, offw, sh, model, chir, ralt, keys[0], rest, nf)
+        for s in range(sa, se):
+            ghosts(dst, s)
+            if acc:
+                row_counts(src, dst, s, ja + nblk * (s - sa), off, nbits, counts)
+    for s in range(sa, se if kind != 0 or not collide else sa):
+        j = ja + nblk * (s - sa)
+        r0, r1, r2, r3, r4, r5 = s + o0, s + o1, s + o2, s + o3, s + o4, s + o5
+        for w in range(1, nw + 1):
+            wm, wp = w - 1, w + 1
+            n0 = pull(src, 0, r0, w, wm, wp, x0)
+            n1 = pull(src, 1, r1, w, wm, wp, x1)
+            n2 = pull(src, 2, r2, w, wm, wp, x2)
+            n3 = pull(src, 3, r3, w, wm, wp, x3)
+            n4 = pull(src, 4, r4, w, wm, wp, x4)
+            n5 = pull(src, 5, r5, w, wm, wp, x5)
+            n6 = src[6, s, w] if rest else Z
+            if collide:
+                idx = np.uint64(s * W + w)
+                if chir == 0:
+                    r = mix(idx * CI + keys[0])
+                elif (j + t) % 2 == 0:
+                    r = ODD
+                else:
+                    r = ~ODD
+                c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
+                sw = solid[j, w - 1]
+                fl = ~sw
+                if sw != Z:
+                    c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
+                    c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
+                    c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
+                    c6 = (c6 & fl) | (n6 & sw)
+                if nf > 0:
+                    m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    c3, c0 = c3 ^ m, c0 ^ m
+                if nwd > 0:
+                    mv = moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                    m = c2 & ~c1 & mv
+                    c2, c1 = c2 ^ m, c1 ^ m
+                    m = c4 & ~c5 & mv
+                    c4, c5 = c4 ^ m, c5 ^ m
+                n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
+            dst[0, s, w], dst[1, s, w], dst[2, s, w] = n0, n1, n2
+            dst[3, s, w], dst[4, s, w], dst[5, s, w] = n3, n4, n5
+            if rest:
+                dst[6, s, w] = n6
+        ghosts(dst, s)
+        if acc and collide:
+            row_counts(src, dst, s, j, off, nbits, counts)
+
+
 def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
               fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work):
     """One sweep of the triangular lattice over stored planes src, dst (nbits, ny + 4, nw + 2)
@@ -242,79 +320,75 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
     vectorised flat loop; kind 1 rows done word by word with walls and the moving drive.
     offs[b, k], dxs[b, k]: stored-row offset and column shift of link k's source for block b."""
     nbits, ns, W = src.shape
-    nw = W - 2
-    nblk = offs.shape[0]
     s2 = src.reshape(nbits, ns * W)
     d2 = dst.reshape(nbits, ns * W)
     a2 = aux.reshape(aux.shape[0], ns * W)
-    for q in nb.prange(work.shape[0]):
-        kind, b, sa, se, ja = work[q, 0], work[q, 1], work[q, 2], work[q, 3], work[q, 4]
-        o0 = o1 = o2 = o3 = o4 = o5 = 0
-        x0 = x1 = x2 = x3 = x4 = x5 = 0
-        if stream:
-            o0, o1, o2, o3, o4, o5 = offs[b, 0], offs[b, 1], offs[b, 2], offs[b, 3], offs[b, 4], offs[b, 5]
-            x0, x1, x2, x3, x4, x5 = dxs[b, 0], dxs[b, 1], dxs[b, 2], dxs[b, 3], dxs[b, 4], dxs[b, 5]
-        off = (o0, o1, o2, o3, o4, o5, 0)
-        if kind == 0 and collide:
-            g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
-            sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3), shifts(x4), shifts(x5))
-            ralt = ODD if (b + t) % 2 == 0 else ~ODD  # every row of block b has parity b
-            offw = (o0 * W, o1 * W, o2 * W, o3 * W, o4 * W, o5 * W)
-            if nf > 0:
-                bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
-            if model == 2 and not rest and nf == 0:  # FHP-I: flags as constants
-                flat_tri(s2, d2, a2, g0, g1, offw, sh, 2, chir, ralt, keys[0], False, 0)
-            else:
-                flat_tri(s2, d2, a2, g0, g1, offw, sh, model, chir, ralt, keys[0], rest, nf)
-            for s in range(sa, se):
-                ghosts(dst, s)
-                if acc:
-                    row_counts(src, dst, s, ja + nblk * (s - sa), off, nbits, counts)
-        for s in range(sa, se if kind != 0 or not collide else sa):
-            j = ja + nblk * (s - sa)
-            r0, r1, r2, r3, r4, r5 = s + o0, s + o1, s + o2, s + o3, s + o4, s + o5
-            for w in range(1, nw + 1):
-                wm, wp = w - 1, w + 1
-                n0 = pull(src, 0, r0, w, wm, wp, x0)
-                n1 = pull(src, 1, r1, w, wm, wp, x1)
-                n2 = pull(src, 2, r2, w, wm, wp, x2)
-                n3 = pull(src, 3, r3, w, wm, wp, x3)
-                n4 = pull(src, 4, r4, w, wm, wp, x4)
-                n5 = pull(src, 5, r5, w, wm, wp, x5)
-                n6 = src[6, s, w] if rest else Z
-                if collide:
-                    idx = np.uint64(s * W + w)
-                    if chir == 0:
-                        r = mix(idx * CI + keys[0])
-                    elif (j + t) % 2 == 0:
-                        r = ODD
-                    else:
-                        r = ~ODD
-                    c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
-                    sw = solid[j, w - 1]
-                    fl = ~sw
-                    if sw != Z:
-                        c0, c3 = (c0 & fl) | (n3 & sw), (c3 & fl) | (n0 & sw)
-                        c1, c4 = (c1 & fl) | (n4 & sw), (c4 & fl) | (n1 & sw)
-                        c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
-                        c6 = (c6 & fl) | (n6 & sw)
-                    if nf > 0:
-                        m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
-                        c3, c0 = c3 ^ m, c0 ^ m
-                    if nwd > 0:
-                        mv = moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
-                        m = c2 & ~c1 & mv
-                        c2, c1 = c2 ^ m, c1 ^ m
-                        m = c4 & ~c5 & mv
-                        c4, c5 = c4 ^ m, c5 ^ m
-                    n0, n1, n2, n3, n4, n5, n6 = c0, c1, c2, c3, c4, c5, c6
-                dst[0, s, w], dst[1, s, w], dst[2, s, w] = n0, n1, n2
-                dst[3, s, w], dst[4, s, w], dst[5, s, w] = n3, n4, n5
-                if rest:
-                    dst[6, s, w] = n6
+    for q in nb.prange(work.shape[0]):  # q: unsigned in a parfor, int64 in a loop: one signature
+        item_tri(src, dst, s2, d2, a2, np.int64(q), t, stream, collide, model, chir, keys, solid, moving,
+                 fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work)
+
+
+
+@nb.njit(cache=True)
+def item_sq(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, solid, moving,
+            fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work):
+    """Work item q of a sweep (see _sweep_sq): one compiled function that the serial and the
+    threaded sweeps both call, so that the parallel build's loop body stays small (numba's
+    parfor passes on the whole inlined body took minutes to compile)."""
+    nbits, W = src.shape[0], src.shape[2]
+    nw = W - 2
+    kind, sa, se, ja = work[q, 0], work[q, 2], work[q, 3], work[q, 4]
+    o0 = o1 = o2 = o3 = 0
+    x0 = x1 = x2 = x3 = 0
+    if stream:
+        o0, o1, o2, o3 = offs[0, 0], offs[0, 1], offs[0, 2], offs[0, 3]
+        x0, x1, x2, x3 = dxs[0, 0], dxs[0, 1], dxs[0, 2], dxs[0, 3]
+    off = (o0, o1, o2, o3)
+    if kind == 0 and collide and model == 1:
+        g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
+        sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3))
+        offw = (o0 * W, o1 * W, o2 * W, o3 * W)
+        if nf > 0:
+            bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+            flat_sq(s2, d2, a2, g0, g1, offw, sh, nf)
+        else:
+            flat_sq(s2, d2, a2, g0, g1, offw, sh, 0)
+        for s in range(sa, se):
             ghosts(dst, s)
-            if acc and collide:
-                row_counts(src, dst, s, j, off, nbits, counts)
+            if acc:
+                row_counts(src, dst, s, ja + s - sa, off, nbits, counts)
+    for s in range(sa, se if kind != 0 or not collide or model != 1 else sa):
+        j = ja + s - sa
+        r0, r1, r2, r3 = s + o0, s + o1, s + o2, s + o3
+        for w in range(1, nw + 1):
+            wm, wp = w - 1, w + 1
+            n0 = pull(src, 0, r0, w, wm, wp, x0)
+            n1 = pull(src, 1, r1, w, wm, wp, x1)
+            n2 = pull(src, 2, r2, w, wm, wp, x2)
+            n3 = pull(src, 3, r3, w, wm, wp, x3)
+            if collide:
+                idx = np.uint64(s * W + w)
+                if model == 1:
+                    p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
+                    c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
+                else:
+                    c0, c1, c2, c3 = n0, n1, n2, n3
+                sw = solid[j, w - 1]
+                fl = ~sw
+                if sw != Z:
+                    c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
+                    c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
+                if nf > 0:
+                    m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    c2, c0 = c2 ^ m, c0 ^ m
+                if nwd > 0:
+                    m = c2 & ~c0 & moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                    c2, c0 = c2 ^ m, c0 ^ m
+                n0, n1, n2, n3 = c0, c1, c2, c3
+            dst[0, s, w], dst[1, s, w], dst[2, s, w], dst[3, s, w] = n0, n1, n2, n3
+        ghosts(dst, s)
+        if acc and collide:
+            row_counts(src, dst, s, j, off, nbits, counts)
 
 
 def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
@@ -322,63 +396,12 @@ def _sweep_sq(src, dst, t, stream, collide, model, chir, keys, solid, moving,
     """One sweep of the square lattice (see _sweep_tri; one block of rows): HPP's pair flip,
     bounce-back, forcing (2 -> 0) and the moving-wall drive."""
     nbits, ns, W = src.shape
-    nw = W - 2
     s2 = src.reshape(nbits, ns * W)
     d2 = dst.reshape(nbits, ns * W)
     a2 = aux.reshape(aux.shape[0], ns * W)
-    for q in nb.prange(work.shape[0]):
-        kind, sa, se, ja = work[q, 0], work[q, 2], work[q, 3], work[q, 4]
-        o0 = o1 = o2 = o3 = 0
-        x0 = x1 = x2 = x3 = 0
-        if stream:
-            o0, o1, o2, o3 = offs[0, 0], offs[0, 1], offs[0, 2], offs[0, 3]
-            x0, x1, x2, x3 = dxs[0, 0], dxs[0, 1], dxs[0, 2], dxs[0, 3]
-        off = (o0, o1, o2, o3)
-        if kind == 0 and collide and model == 1:
-            g0, g1 = sa * W + 1, (se - 1) * W + nw + 1
-            sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3))
-            offw = (o0 * W, o1 * W, o2 * W, o3 * W)
-            if nf > 0:
-                bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
-                flat_sq(s2, d2, a2, g0, g1, offw, sh, nf)
-            else:
-                flat_sq(s2, d2, a2, g0, g1, offw, sh, 0)
-            for s in range(sa, se):
-                ghosts(dst, s)
-                if acc:
-                    row_counts(src, dst, s, ja + s - sa, off, nbits, counts)
-        for s in range(sa, se if kind != 0 or not collide or model != 1 else sa):
-            j = ja + s - sa
-            r0, r1, r2, r3 = s + o0, s + o1, s + o2, s + o3
-            for w in range(1, nw + 1):
-                wm, wp = w - 1, w + 1
-                n0 = pull(src, 0, r0, w, wm, wp, x0)
-                n1 = pull(src, 1, r1, w, wm, wp, x1)
-                n2 = pull(src, 2, r2, w, wm, wp, x2)
-                n3 = pull(src, 3, r3, w, wm, wp, x3)
-                if collide:
-                    idx = np.uint64(s * W + w)
-                    if model == 1:
-                        p = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
-                        c0, c1, c2, c3 = n0 ^ p, n1 ^ p, n2 ^ p, n3 ^ p
-                    else:
-                        c0, c1, c2, c3 = n0, n1, n2, n3
-                    sw = solid[j, w - 1]
-                    fl = ~sw
-                    if sw != Z:
-                        c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
-                        c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
-                    if nf > 0:
-                        m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
-                        c2, c0 = c2 ^ m, c0 ^ m
-                    if nwd > 0:
-                        m = c2 & ~c0 & moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
-                        c2, c0 = c2 ^ m, c0 ^ m
-                    n0, n1, n2, n3 = c0, c1, c2, c3
-                dst[0, s, w], dst[1, s, w], dst[2, s, w], dst[3, s, w] = n0, n1, n2, n3
-            ghosts(dst, s)
-            if acc and collide:
-                row_counts(src, dst, s, j, off, nbits, counts)
+    for q in nb.prange(work.shape[0]):  # q: unsigned in a parfor, int64 in a loop: one signature
+        item_sq(src, dst, s2, d2, a2, np.int64(q), t, stream, collide, model, chir, keys, solid, moving,
+                fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work)
 
 
 @nb.njit(parallel=True, cache=True)
@@ -398,8 +421,8 @@ def _renamed(f, name):
     return g
 
 
-# one serial and one threaded build of each sweep (a serial build compiles faster; prange is
-# range there)
+# one serial and one threaded build of each sweep, both calling the same compiled work-item
+# function (prange is range in the serial build, which skips numba's parallel machinery)
 sweep_tri = nb.njit(cache=True)(_sweep_tri)
 sweep_sq = nb.njit(cache=True)(_sweep_sq)
 sweep_tri_par = nb.njit(parallel=True, cache=True)(_renamed(_sweep_tri, "_sweep_tri_par"))
