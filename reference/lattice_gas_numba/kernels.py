@@ -263,7 +263,8 @@ def item_tri(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, sol
             ghosts(dst, s)
             if acc:
                 row_counts(src, dst, s, ja + nblk * (s - sa), off, nbits, counts)
-    for s in range(sa, se if kind != 0 or not collide else sa):
+    word_rows = sa if kind == 0 and collide else se  # the word loop: walls, or no collision
+    for s in range(sa, word_rows):
         j = ja + nblk * (s - sa)
         r0, r1, r2, r3, r4, r5 = s + o0, s + o1, s + o2, s + o3, s + o4, s + o5
         for w in range(1, nw + 1):
@@ -328,7 +329,6 @@ def _sweep_tri(src, dst, t, stream, collide, model, chir, keys, solid, moving,
                  fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work)
 
 
-
 @nb.njit(cache=True)
 def item_sq(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, solid, moving,
             fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, work):
@@ -357,7 +357,8 @@ def item_sq(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, soli
             ghosts(dst, s)
             if acc:
                 row_counts(src, dst, s, ja + s - sa, off, nbits, counts)
-    for s in range(sa, se if kind != 0 or not collide or model != 1 else sa):
+    word_rows = sa if kind == 0 and collide and model == 1 else se
+    for s in range(sa, word_rows):
         j = ja + s - sa
         r0, r1, r2, r3 = s + o0, s + o1, s + o2, s + o3
         for w in range(1, nw + 1):
