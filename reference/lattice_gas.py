@@ -260,7 +260,8 @@ class BitEngine:
     """Bit-sliced engine: keeps post-collision planes internally, in the stored layout of
     lattice_gas_bits; state() is pre-collision, (ny, nx) uint8."""
 
-    def __init__(self, system, cells, seed, threads=1):
+    def __init__(self, system, cells, seed, threads=1, planes=None):
+        """cells (ny, nx) uint8, or planes (nbits, ny, nx // 64) uint64 instead (cells None)."""
         from . import lattice_gas_bits as B
 
         self.B, self.s, self.seed = B, system, seed
@@ -270,7 +271,7 @@ class BitEngine:
         name = "tri" if lat.name == "triangular" else "sq"
         self.sweep = self.K[name + ("_par" if threads > 1 else "")]
         self.nblk = B.nblocks(lat)
-        self.a = B.to_storage(B.pack(cells, lat.nbits), self.nblk)
+        self.a = B.to_storage(B.pack(cells, lat.nbits) if planes is None else planes, self.nblk)
         self.b = self.a.copy()
         self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
         self.fd = np.array(system.force_digits or (0,), np.int64)

@@ -41,19 +41,24 @@ def kernels():
 
 
 def pack(cells: np.ndarray, nbits: int) -> np.ndarray:
-    """(ny, nx) uint8 states -> (nbits, ny, nx // 64) uint64 planes."""
+    """(ny, nx) uint8 states -> (nbits, ny, nx // 64) uint64 planes (bit i mod 64 of word
+    i // 64 = link k of site i), one plane at a time: about 2 bytes a site of scratch."""
     ny, nx = cells.shape
-    bits = ((cells[None] >> np.arange(nbits, dtype=np.uint8)[:, None, None]) & 1).astype(np.uint64)
-    bits = bits.reshape(nbits, ny, nx // 64, 64) << np.arange(64, dtype=np.uint64)
-    return np.bitwise_or.reduce(bits, axis=-1)
+    out = np.empty((nbits, ny, nx // 64), np.uint64)
+    for k in range(nbits):
+        bits = (cells >> np.uint8(k)) & np.uint8(1)
+        out[k] = np.packbits(bits, axis=-1, bitorder="little").view("<u8")
+    return out
 
 
 def unpack(planes: np.ndarray) -> np.ndarray:
     """(nbits, ny, nw) uint64 planes -> (ny, 64 nw) uint8 states."""
     nbits, ny, nw = planes.shape
-    b = (planes[..., None] >> np.arange(64, dtype=np.uint64)) & np.uint64(1)
-    b = b.reshape(nbits, ny, nw * 64).astype(np.uint8)
-    return np.bitwise_or.reduce(b << np.arange(nbits, dtype=np.uint8)[:, None, None], axis=0)
+    out = np.zeros((ny, 64 * nw), np.uint8)
+    for k in range(nbits):
+        little = np.ascontiguousarray(planes[k], dtype="<u8")
+        out |= np.unpackbits(little.view(np.uint8), axis=-1, bitorder="little") << np.uint8(k)
+    return out
 
 
 def pack_mask(mask: np.ndarray) -> np.ndarray:

@@ -1,13 +1,15 @@
 """Lattice-gas throughput: site updates per second of the readable look-up-table engine (numpy)
-and of the bit-sliced engine (numba), FHP-I and HPP, at 1024^2 and 4096^2 sites, 1 and 2
-threads, beside the machine's memory bandwidth measured in the same run (chapter 10.3.3: a
-lattice gas is memory cycling through a look-up table, so memory bandwidth is its ceiling).
+and of the bit-sliced engine (numba), FHP-I and HPP, at 1024^2 and 4096^2 sites (and the
+bit-sliced engine at 16384^2, beyond the caches), 1 and 2 threads, beside the machine's memory
+bandwidth measured in the same run (chapter 10.3.3: a lattice gas is memory cycling through a
+look-up table, so memory bandwidth is its ceiling).
 
-Bandwidth: a STREAM-style copy (McCalpin 1995) of a 256 MiB uint64 array with the same numba
-threads, bytes = read + write, median of repeats. A bit-sliced site update moves nbits bits in
+Bandwidth: a STREAM-style copy (McCalpin 1995) of a 1 GiB uint64 array with the same numba
+threads, bytes = read + write, best of repeats (as STREAM). A bit-sliced site update moves nbits bits in
 and nbits out: 1.5 bytes for FHP-I, 1 byte for HPP; fraction of the ceiling = bytes per site x
-site updates per second / copy bandwidth. Every timed bit-sliced configuration is first run
-from the same state as the look-up-table engine and asserted to give identical states.
+site updates per second / copy bandwidth. Every timed bit-sliced configuration at 1024^2 and
+4096^2 is first run from the same state as the look-up-table engine and asserted to give
+identical states.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from reference import scene as scene_mod
 from . import benchmark
 
 MODELS = {"fhp1": ("triangular", 1.5), "hpp": ("square", 1.0)}
+LARGE = 16384  # FHP-I: 387 MiB in both buffers, beyond the caches (bit-sliced only)
 
 
 def _scene(model, n):
@@ -32,8 +35,12 @@ def _scene(model, n):
     return scene_mod.from_dict(raw, f"<bench {model} {n}>")
 
 
-def bandwidth(threads, mib=256, repeats=5) -> float:
-    """Copy bandwidth in bytes/s (read + write) with `threads` numba threads."""
+def bandwidth(threads, mib=1024, repeats=9) -> float:
+    """Copy bandwidth in bytes/s (read + write) with `threads` numba threads: (best wall, median
+    CPU time / threads) of `repeats` copies of a `mib` MiB array. The best, as STREAM reports it:
+    on this shared machine the 2-thread median of a 1 GiB copy ranged 32-48 GB/s between runs, and
+    the ceiling is what the memory can do, not what a neighbour left (1 GiB: far beyond the
+    caches; a 256 MiB copy with 2 threads read 19-27 GB/s where 1 GiB read 37-46)."""
     from reference import lattice_gas_bits as B
 
     K = B.kernels()
@@ -47,7 +54,7 @@ def bandwidth(threads, mib=256, repeats=5) -> float:
         K["copy"](a, b)
         times.append(time.perf_counter() - t0)
         cpu.append((time.process_time() - c0) / threads)
-    return 2 * a.nbytes / float(np.median(times)), 2 * a.nbytes / float(np.median(cpu))
+    return 2 * a.nbytes / float(np.min(times)), 2 * a.nbytes / float(np.median(cpu))
 
 
 def _rate(engine, steps, repeats, threads=1, counts=None):
@@ -88,8 +95,8 @@ def measure(model, n, threads, quick):
         same = bool(np.array_equal(check.state(), ref.state()))
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
         eng = lg.BitEngine(sys_, cells.copy(), 7, th)
-        steps = max(4, int((2e8 if quick else 2e9) / sites))
-        med, best, cpu, busy = _rate(eng, steps, 3, th)
+        steps = max(4, int((2e8 if quick else 1e10) / sites))  # about 0.5 s a repeat
+        med, best, cpu, busy = _rate(eng, steps, 3 if quick else 5, th)
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
         cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
@@ -102,6 +109,31 @@ def measure(model, n, threads, quick):
     return rows
 
 
+def measure_large(model, n, threads):
+    """Bit-sliced rows at a size beyond the caches (the memory-bound case), from a random state
+    (occupation 1/4 a link) built directly as planes: the look-up table and the uint8 initial
+    state would need gigabytes there. The kernels are those asserted identical to the look-up
+    table at the smaller sizes."""
+    sys_ = lg.System(_scene(model, n))
+    rng = np.random.default_rng(0)
+    shape = (sys_.lat.nbits, n, n // 64)
+    planes = rng.integers(0, 2 ** 64, size=shape, dtype=np.uint64, endpoint=False)
+    planes &= rng.integers(0, 2 ** 64, size=shape, dtype=np.uint64, endpoint=False)
+    rows = []
+    for th in threads:
+        eng = lg.BitEngine(sys_, None, 7, th, planes=planes)
+        steps = max(4, int(1e10 / (n * n)))
+        med, best, cpu, busy = _rate(eng, steps, 5, th)
+        rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
+                         site_updates_per_s=n * n * steps / med, best_per_s=n * n * steps / best,
+                         cpu_per_s=n * n * steps / cpu, busy_cores=busy, with_counts_per_s=None,
+                         lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
+                         bytes_per_site=MODELS[model][1], fraction_of_ceiling=None,
+                         identical="kernels checked at the smaller sizes"))
+        del eng
+    return rows
+
+
 @benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling")
 def lattice_gas_benchmark(quick: bool) -> dict:
     from reference import lattice_gas_bits as B
@@ -109,11 +141,13 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     nb = B.kernels()["nb"]
     threads = [t for t in (1, 2) if t <= nb.config.NUMBA_NUM_THREADS]
     sizes = [1024] if quick else [1024, 4096]
-    bw = {t: bandwidth(t, 64 if quick else 256) for t in threads}
+    bw = {t: bandwidth(t, 64 if quick else 1024) for t in threads}
     rows = []
     for model in MODELS:
         for n in sizes:
             rows += measure(model, n, threads, quick)
+        if not quick:
+            rows += measure_large(model, LARGE, threads)
     for r in rows:
         if r["bytes_per_site"]:
             r["memory_GB_per_s"] = r["bytes_per_site"] * r["site_updates_per_s"] / 1e9
@@ -125,11 +159,12 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     lut = {(r["model"], r["size"]): r["site_updates_per_s"] for r in rows if r["threads"] == 1
            and r["implementation"].startswith("lut")}
     for r in rows:
-        r["speedup_vs_lut"] = r["site_updates_per_s"] / lut[(r["model"], r["size"])]
+        ref = lut.get((r["model"], r["size"]))
+        r["speedup_vs_lut"] = r["site_updates_per_s"] / ref if ref else None
     import os
 
-    notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t][0] / 1e9:.2f} GB/s wall-clock, "
-             f"{bw[t][1] / 1e9:.2f} GB/s per CPU time / threads" for t in threads]
+    notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t][0] / 1e9:.2f} GB/s wall-clock (best of 9), "
+             f"{bw[t][1] / 1e9:.2f} GB/s per CPU time / threads (median)" for t in threads]
     notes.append("cpu_* columns: rates from the process CPU time divided by the threads, i.e. the wall "
                  "time the run would take on otherwise idle cores if every thread was busy; busy_cores "
                  "(CPU time / wall time) says whether they were: about 1 per thread, or the threads "
@@ -137,12 +172,15 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     notes.append("lattice_MiB: both stored buffers; a lattice that fits the caches (this machine: "
                  "L2 per core and a shared L3, `lscpu`) can run above the copy bandwidth of a 256 MiB "
                  "array, i.e. a fraction above 1")
+    notes.append(f"{LARGE}^2: beyond the caches, the memory-bound case; bit-sliced only (a random "
+                 "state built as planes; the look-up table would need gigabytes there)")
     notes.append("with_counts_per_s: the bit-sliced engine with the per-row link counts accumulated "
                  "every step, as the cases run it (the other rates: the automaton alone)")
     notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
                  "end of the run (other processes share the cores: a load above the core count makes "
                  "the 2-thread rows and the bandwidth unreliable)")
-    notes.append("medians of 3 timed repeats after a warm-up; bit-sliced states asserted identical "
+    notes.append("medians of 5 timed repeats of about 1e10 site updates (3 for the look-up table and "
+                 "the with-counts rates) after a warm-up; bit-sliced states asserted identical "
                  "to the look-up-table engine after 3 steps from the same state")
     if quick:
         notes.append("quick mode: 1024^2 only, fewer steps")
