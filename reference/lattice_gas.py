@@ -14,7 +14,8 @@ collision then transport (eq. 10.20, f_a(X + a, T + 1) = f_a(X, T) after collisi
 
 Two engines give identical states (asserted): 'lut', the readable numpy look-up-table
 version (the specification), and 'bitsliced', 64 sites per uint64 word in numba
-(reference.lattice_gas_bits; HPP and FHP-I). Mass and momentum are conserved exactly.
+(reference.lattice_gas_bits; HPP, FHP-I and FHP-II; FHP-III, the collision-saturated table,
+on 'lut' only). Mass and momentum are conserved exactly.
 
 Units: lattice units (link length 1, one step = one time unit); rows y_j = j * row_height.
 Sampled fields (E ensembles, S samples): snapshot row sums of mass and of the integer momenta
@@ -32,6 +33,7 @@ import numpy as np
 
 from . import effects as fx
 from . import lattice_gas_rules as R
+from .lattice_gas_bits import nblocks, word_counters
 from .preflight import Limit
 from .schema import Field, SceneError, positive
 from .trajectory import Trajectory
@@ -180,7 +182,6 @@ class System:
         self.mx, self.my = R.momentum_tables(self.lat)
         self.mx_up, self.mx_down = R.flux_tables(self.lat)
         # counters of the random streams: the word's place in the bit-sliced storage
-        from .lattice_gas_bits import nblocks, word_counters
         self.counters = word_counters(g["ny"], g["nx"] // 64, nblocks(self.lat))
 
     def positions(self):

@@ -66,7 +66,6 @@ def pack_mask(mask: np.ndarray) -> np.ndarray:
     return pack(mask.astype(np.uint8), 1)[0]
 
 
-
 # --- storage: blocks of rows, ghost rows and ghost words ----------------------------------------
 # The sweep runs one long vectorised loop over many rows at once, which needs every row of the
 # loop to pull with the same offsets and shifts. On the triangular lattice the column step
