@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .lattice_gas_rules import unpack_bits
+
 _K = {}
 
 
@@ -56,8 +58,7 @@ def unpack(planes: np.ndarray) -> np.ndarray:
     nbits, ny, nw = planes.shape
     out = np.zeros((ny, 64 * nw), np.uint8)
     for k in range(nbits):
-        little = np.ascontiguousarray(planes[k], dtype="<u8")
-        out |= np.unpackbits(little.view(np.uint8), axis=-1, bitorder="little") << np.uint8(k)
+        out |= unpack_bits(planes[k], 64 * nw) << np.uint8(k)
     return out
 
 

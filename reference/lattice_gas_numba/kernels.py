@@ -142,25 +142,23 @@ def at(g, o):
 
 
 @nb.njit(inline="always", cache=True)
+def pull_flat(s2, k, g, o, sh):
+    """Word g of plane k pulled from flat position g + o, shifted by the pull's sh = shifts(s)
+    (branch-free, so that the flat loop vectorises)."""
+    sl, sr, ml, mu = sh
+    return (((s2[k, at(g, o)] << sl) >> sr) | ((s2[k, at(g, o - 1)] >> S63) & ml)
+            | ((s2[k, at(g, o + 1)] << S63) & mu))
+
+
+@nb.njit(inline="always", cache=True)
 def flat_tri(s2, d2, a2, g0, g1, off, sh, model, chir, ralt, key, rest, nf):
     """Flat positions g0 <= g < g1 of one block of stored rows (no solid or moving site): pull
     link k from g + off[k] (its source row, same parity everywhere in the block, so one shift
     sh[k]), collide, force (bits a2[0, g]), store at g of d2. s2, d2: (nbits, rows x (nw + 2))
     flat planes; ghost positions inside the range get values that ghosts() overwrites."""
-    o0, o1, o2, o3, o4, o5 = off[0], off[1], off[2], off[3], off[4], off[5]
-    sl0, sr0, ml0, mu0 = sh[0]
-    sl1, sr1, ml1, mu1 = sh[1]
-    sl2, sr2, ml2, mu2 = sh[2]
-    sl3, sr3, ml3, mu3 = sh[3]
-    sl4, sr4, ml4, mu4 = sh[4]
-    sl5, sr5, ml5, mu5 = sh[5]
     for g in range(g0, g1):
-        n0 = ((s2[0, at(g, o0)] << sl0) >> sr0) | ((s2[0, at(g, o0 - 1)] >> S63) & ml0) | ((s2[0, at(g, o0 + 1)] << S63) & mu0)
-        n1 = ((s2[1, at(g, o1)] << sl1) >> sr1) | ((s2[1, at(g, o1 - 1)] >> S63) & ml1) | ((s2[1, at(g, o1 + 1)] << S63) & mu1)
-        n2 = ((s2[2, at(g, o2)] << sl2) >> sr2) | ((s2[2, at(g, o2 - 1)] >> S63) & ml2) | ((s2[2, at(g, o2 + 1)] << S63) & mu2)
-        n3 = ((s2[3, at(g, o3)] << sl3) >> sr3) | ((s2[3, at(g, o3 - 1)] >> S63) & ml3) | ((s2[3, at(g, o3 + 1)] << S63) & mu3)
-        n4 = ((s2[4, at(g, o4)] << sl4) >> sr4) | ((s2[4, at(g, o4 - 1)] >> S63) & ml4) | ((s2[4, at(g, o4 + 1)] << S63) & mu4)
-        n5 = ((s2[5, at(g, o5)] << sl5) >> sr5) | ((s2[5, at(g, o5 - 1)] >> S63) & ml5) | ((s2[5, at(g, o5 + 1)] << S63) & mu5)
+        n0, n1, n2 = pull_flat(s2, 0, g, off[0], sh[0]), pull_flat(s2, 1, g, off[1], sh[1]), pull_flat(s2, 2, g, off[2], sh[2])
+        n3, n4, n5 = pull_flat(s2, 3, g, off[3], sh[3]), pull_flat(s2, 4, g, off[4], sh[4]), pull_flat(s2, 5, g, off[5], sh[5])
         n6 = s2[6, at(g, 0)] if rest else Z
         r = mix(np.uint64(g) * CI + key) if chir == 0 else ralt
         c0, c1, c2, c3, c4, c5, c6 = fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model)
@@ -176,16 +174,9 @@ def flat_tri(s2, d2, a2, g0, g1, off, sh, model, chir, ralt, key, rest, nf):
 @nb.njit(inline="always", cache=True)
 def flat_sq(s2, d2, a2, g0, g1, off, sh, nf):
     """HPP's flat_tri: pull, pair flip, forcing (2 -> 0)."""
-    o0, o1, o2, o3 = off[0], off[1], off[2], off[3]
-    sl0, sr0, ml0, mu0 = sh[0]
-    sl1, sr1, ml1, mu1 = sh[1]
-    sl2, sr2, ml2, mu2 = sh[2]
-    sl3, sr3, ml3, mu3 = sh[3]
     for g in range(g0, g1):
-        n0 = ((s2[0, at(g, o0)] << sl0) >> sr0) | ((s2[0, at(g, o0 - 1)] >> S63) & ml0) | ((s2[0, at(g, o0 + 1)] << S63) & mu0)
-        n1 = ((s2[1, at(g, o1)] << sl1) >> sr1) | ((s2[1, at(g, o1 - 1)] >> S63) & ml1) | ((s2[1, at(g, o1 + 1)] << S63) & mu1)
-        n2 = ((s2[2, at(g, o2)] << sl2) >> sr2) | ((s2[2, at(g, o2 - 1)] >> S63) & ml2) | ((s2[2, at(g, o2 + 1)] << S63) & mu2)
-        n3 = ((s2[3, at(g, o3)] << sl3) >> sr3) | ((s2[3, at(g, o3 - 1)] >> S63) & ml3) | ((s2[3, at(g, o3 + 1)] << S63) & mu3)
+        n0, n1 = pull_flat(s2, 0, g, off[0], sh[0]), pull_flat(s2, 1, g, off[1], sh[1])
+        n2, n3 = pull_flat(s2, 2, g, off[2], sh[2]), pull_flat(s2, 3, g, off[3], sh[3])
         pr = (n0 & n2 & ~n1 & ~n3) | (n1 & n3 & ~n0 & ~n2)
         c0, c1, c2, c3 = n0 ^ pr, n1 ^ pr, n2 ^ pr, n3 ^ pr
         if nf > 0:
