@@ -73,6 +73,16 @@ def _rate(engine, steps, repeats, threads=1, counts=None):
     return float(np.median(times)), float(np.min(times)), float(np.median(cpu)), float(np.median(busy))
 
 
+def _bit_row(model, n, th, eng, steps, repeats, **extra):
+    """A bit-sliced row: `steps` steps of eng timed `repeats` times (see _rate)."""
+    med, best, cpu, busy = _rate(eng, steps, repeats, th)
+    work = n * n * steps
+    return dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
+                site_updates_per_s=work / med, best_per_s=work / best, cpu_per_s=work / cpu,
+                busy_cores=busy, lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
+                bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, **extra)
+
+
 def measure(model, n, threads, quick):
     """Rows for one model and size: LUT (1 thread) and bit-sliced at each thread count."""
     sc = _scene(model, n)
@@ -94,18 +104,12 @@ def measure(model, n, threads, quick):
         check.advance(0, 3)
         same = bool(np.array_equal(check.state(), ref.state()))
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
-        eng = lg.BitEngine(sys_, cells.copy(), 7, th)
         steps = max(4, int((2e8 if quick else 1e10) / sites))  # about 0.5 s a repeat
-        med, best, cpu, busy = _rate(eng, steps, 3 if quick else 5, th)
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
         cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
-        rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
-                         site_updates_per_s=sites * steps / med, best_per_s=sites * steps / best,
-                         cpu_per_s=sites * steps / cpu, busy_cores=busy,
-                         with_counts_per_s=sites * steps / cmed,
-                         lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
-                         bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, identical=same))
+        rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, cells.copy(), 7, th), steps,
+                             3 if quick else 5, with_counts_per_s=sites * steps / cmed, identical=same))
     return rows
 
 
@@ -121,16 +125,9 @@ def measure_large(model, n, threads):
     planes &= rng.integers(0, 2 ** 64, size=shape, dtype=np.uint64, endpoint=False)
     rows = []
     for th in threads:
-        eng = lg.BitEngine(sys_, None, 7, th, planes=planes)
-        steps = max(4, int(1e10 / (n * n)))
-        med, best, cpu, busy = _rate(eng, steps, 5, th)
-        rows.append(dict(model=model, size=f"{n}^2", implementation="bit-sliced (numba)", threads=th,
-                         site_updates_per_s=n * n * steps / med, best_per_s=n * n * steps / best,
-                         cpu_per_s=n * n * steps / cpu, busy_cores=busy, with_counts_per_s=None,
-                         lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
-                         bytes_per_site=MODELS[model][1], fraction_of_ceiling=None,
-                         identical="kernels checked at the smaller sizes"))
-        del eng
+        rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, None, 7, th, planes=planes),
+                             max(4, int(1e10 / (n * n))), 5, with_counts_per_s=None,
+                             identical="kernels checked at the smaller sizes"))
     return rows
 
 
