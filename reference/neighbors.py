@@ -35,6 +35,57 @@ try:
             ptr[c] += 1
         return order
 
+    @numba.njit(cache=True)
+    def _bin_of(x, origin, size, shape, periodic):
+        """Step 1 compiled: ijk (N, d) and the lexicographic bin index (N,) of each particle
+        (folded on periodic axes, clipped on open ones); numpy's (N, d) broadcasts with d = 2
+        or 3 cost ~20x this loop."""
+        n, d = x.shape
+        ijk = np.empty((n, d), np.int64)
+        cell = np.empty(n, np.int64)
+        for i in range(n):
+            lin = 0
+            for a in range(d):
+                c = int(np.floor((x[i, a] - origin[a]) / size[a]))
+                if periodic[a]:
+                    c %= shape[a]
+                else:
+                    c = min(max(c, 0), shape[a] - 1)
+                ijk[i, a] = c
+                lin = lin * shape[a] + c
+            cell[i] = lin
+        return ijk, cell
+
+    @numba.njit(cache=True)
+    def _bin_all(x, cutoff, box_lo, length, periodic):
+        """Steps 1-3 in one compiled pass (numpy's small-array calls and (N, d) broadcasts
+        cost more than the sort itself at N ~ 1e4): the bin grid (shape, size, origin; open
+        axes span the particles present), each particle's bin, the counts, their cumulative
+        sum (start) and the counting-sort scatter (order)."""
+        n, d = x.shape
+        shape, size, origin = np.empty(d, np.int64), np.empty(d), np.empty(d)
+        for a in range(d):
+            if periodic[a]:
+                lo, span = box_lo[a], length[a]
+            else:
+                lo, hi = x[0, a], x[0, a]
+                for i in range(n):
+                    lo, hi = min(lo, x[i, a]), max(hi, x[i, a])
+                span = hi - lo
+            shape[a] = max(1, int(np.floor(span / cutoff)))
+            size[a] = span / shape[a] if span > 0 else 1.0
+            origin[a] = lo
+        ijk, cell = _bin_of(x, origin, size, shape, periodic)
+        nb = 1
+        for a in range(d):
+            nb *= shape[a]
+        start = np.zeros(nb + 1, np.int64)
+        for i in range(n):
+            start[cell[i] + 1] += 1
+        for b in range(nb):
+            start[b + 1] += start[b]  # cumulative sum -> bin pointers
+        return shape, size, origin, ijk, cell, start, _scatter(cell, start[:-1], n)
+
     @numba.njit(cache=True, inline="always")
     def _wrap(c, n, periodic):
         """Bin coordinate c folded into [0, n) on a periodic axis; -1 outside an open one."""
@@ -126,17 +177,22 @@ class Bins:
         self.lo, self.hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
         self.periodic = np.asarray(periodic, bool)
         length = self.hi - self.lo
+        if numba is not None and self.n:
+            (self.shape, self.size, self.origin, self.ijk, self.cell, self.start,
+             self.order) = _bin_all(x, float(cutoff), self.lo, length, self.periodic)
+            return
         # open dimensions: bins span the particles actually present
-        lo = np.where(self.periodic, self.lo, x.min(0) if self.n else self.lo)
-        span = np.where(self.periodic, length, (x.max(0) - lo) if self.n else length)
+        xmin = np.array([x[:, a].min() for a in range(self.d)]) if self.n else self.lo
+        xmax = np.array([x[:, a].max() for a in range(self.d)]) if self.n else self.hi
+        lo = np.where(self.periodic, self.lo, xmin)
+        span = np.where(self.periodic, length, xmax - lo)
         self.shape = np.maximum(1, np.floor(span / cutoff).astype(np.int64))
         self.shape = np.where(self.periodic | (span > 0), self.shape, 1)
         self.size = np.where(span > 0, span / self.shape, 1.0)
         self.origin = lo
         ijk = np.floor((x - lo) / self.size).astype(np.int64)
-        ijk = np.where(self.periodic, ijk % self.shape, np.clip(ijk, 0, self.shape - 1))
-        self.ijk = ijk
-        self.cell = self.linear(ijk)
+        self.ijk = np.where(self.periodic, ijk % self.shape, np.clip(ijk, 0, self.shape - 1))
+        self.cell = self.linear(self.ijk)
         nb = int(np.prod(self.shape))
         counts = np.bincount(self.cell, minlength=nb)
         self.start = np.zeros(nb + 1, np.int64)
@@ -153,7 +209,8 @@ class Bins:
 
 def minimum_image(dx, length, periodic):
     """Displacements (P, d) folded into [-L/2, L/2] along periodic dimensions."""
-    return np.where(periodic, dx - length * np.round(dx / length), dx)
+    safe = np.where(periodic, length, 1.0)  # open axes may have zero length: no division there
+    return np.where(periodic, dx - length * np.round(dx / safe), dx)
 
 
 def candidate_pairs(bins: Bins):

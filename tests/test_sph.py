@@ -165,20 +165,6 @@ def test_viscous_operators_approximate_the_laplacian():
     assert 0.03 < d1 < 0.08 and 0.03 < d2 < 0.08, (d1, d2)
 
 
-def test_verlet_pairs_equal_a_fresh_search_after_moves():
-    from reference.sph.pairs import VerletPairs
-    rng = np.random.default_rng(7)
-    box = np.array([1.0, 0.0])
-    x = rng.random((400, 2))
-    vp = VerletPairs(0.1, box)
-    for step in range(6):
-        i, j, dx, r = vp(x)
-        fi, fj, fdx, fr = pairs(x, 0.1, box)
-        assert {(a, b) for a, b in zip(i, j)} == {(a, b) for a, b in zip(fi, fj)}
-        x = x + 0.001 * rng.standard_normal(x.shape)
-    assert 1 <= vp.searches < 6
-
-
 def test_fixed_walls_hold_a_hydrostatic_column():
     """The `fixed` wall model (density integrated, like LAMMPS's sph/stationary) also keeps the
     column at rest: 5.5e-3 pressure error and 8e-4 sqrt(gH) measured over 1 s at dx = H/10."""

@@ -61,9 +61,18 @@ def test_pysph_translator_refuses_what_it_cannot_express():
 
 
 def test_benchmark_runs_in_quick_mode():
-    """The throughput benchmark works (no time is asserted: benchmarks are never timed tests)."""
+    """The throughput benchmark works at its two sizes, each engine present or noted n/a, with
+    the ratios and the scaling exponent filled (no time is asserted: benchmarks are never timed
+    tests)."""
     from validate.benchmarks.sph import sph_dam_break
     out = sph_dam_break(quick=True)
-    assert out["rows"][0]["engine"].startswith("reference")
-    assert all(r["particle_steps_per_s"] > 0 and r["particles"] == out["rows"][0]["particles"] for r in out["rows"])
-    assert len(out["rows"]) + sum("n/a" in n for n in out["notes"]) == 3
+    sizes = sorted({r["size"] for r in out["rows"]})
+    assert len(sizes) == 2 and out["rows"][0]["engine"].startswith("reference")
+    for size in sizes:
+        block = [r for r in out["rows"] if r["size"] == size]
+        assert len(block) + sum("n/a" in n for n in out["notes"]) == 3
+        assert all(r["particle_steps_per_s"] > 0 and r["cpu_seconds"] > 0 and r["particles"] == block[0]["particles"]
+                   for r in block)
+        assert block[0]["ratio_to_reference"] == 1.0
+    last = [r for r in out["rows"] if r["size"] == out["rows"][-1]["size"]]
+    assert all(np.isfinite(r["scaling_exponent"]) for r in last)

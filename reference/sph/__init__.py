@@ -27,7 +27,8 @@ from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from .geometry import build_layout, counts
 from .smoothing import KERNELS
-from .pairs import VerletPairs
+from .fast import FastPairs
+from .pairs import pairs
 from ..trajectory import Diverged, Trajectory
 
 METHOD = fx.method(
@@ -61,6 +62,9 @@ METHOD = fx.method(
             "t_end": positive("end time, s"),
             "samples": Field("int", 20, "number of sample intervals", low=0),
             "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
+            "kernel": Field("str", "numba", "pair loops: numba (binned, compiled: reference/sph/kernels.py) "
+                            "or numpy (the readable statement of each term); equal to round-off",
+                            ("numba", "numpy")),
         },
     },
 )
@@ -69,10 +73,15 @@ METHOD = fx.method(
 class State:
     """Per-step SPH state over all N = Nf + Nw particles (fluid first): x, v (N, 2); vv (N, 2)
     the velocity the viscous term sees (walls: their no-slip value); m, rho, p (N,); a (N, 2);
-    pair arrays i, j, dx, r, W, dW, gW; kernel, h, d, rho0, c0, g (2,), dt."""
+    at (N, 2) the transport-velocity acceleration; pair arrays i, j, dx, r, W, dW, gW (numpy
+    path); kernel, h, d, rho0, c0, g (2,), dt; walls_in: walls take part in the SPH sums;
+    wall_wall: wall-wall pairs matter (walls with their own density); a_prev (Nf, 2) the last
+    acceleration handed to the integrator."""
 
     def __init__(self, scene):
         g = scene.geometry
+        self.path, self.integrator, self.dx0 = scene.path, scene.time["integrator"], g["dx"]
+        self.walls_in, self.wall_wall, self.a_prev = True, False, None
         self.kernel = KERNELS[g["kernel"]]
         self.h, self.d, self.rho0 = g["h_factor"] * g["dx"], 2, g["rho0"]
         layers = g["wall_layers"] or math.ceil(self.kernel.support * g["h_factor"])
@@ -90,7 +99,6 @@ class State:
         if np.any(self.layout.box[per] <= 2 * self.r_cut):
             raise SceneError(scene.path, "geometry.width", f"the periodic length {self.layout.box[per].min():g} m "
                              f"must exceed twice the kernel support, 2 r_cut = {2 * self.r_cut:g} m")
-        self.search = VerletPairs(self.r_cut, self.layout.box)
         self.w0 = float(self.kernel.w(0.0, self.h, 2))
         self.w_dx = float(self.kernel.w(g["dx"], self.h, 2))
         self.m = np.full(self.n, self.rho0 / lattice_sum(self.kernel, self.h, g["dx"]))
@@ -101,8 +109,22 @@ class State:
         self.g = np.array([eff.params["gx"], eff.params["gy"]]) if eff else np.zeros(2)
         self.first, self.dt, self.drho = True, 0.0, np.zeros(self.n)
 
+    def integrated_slice(self):
+        """The particles whose density is integrated, as a slice: the fluid, or all (walls with
+        their own density); a boolean mask costs ~5x a slice per step at N = 1e4."""
+        return slice(None) if self.integrated.all() else slice(0, self.nf)
+
     def set_pairs(self):
-        self.i, self.j, self.dx, self.r = self.search(self.x)
+        """The numpy path's pair arrays; with walls outside the sums (walls_in False) the
+        fluid-wall pairs go to wi, wj, wdx, wr and i, j hold the fluid-fluid pairs."""
+        i, j, dx, r = pairs(self.x, self.r_cut, self.layout.box)
+        if not self.walls_in:
+            fi, fj = self.is_fluid[i], self.is_fluid[j]
+            mixed = fi != fj
+            self.wi, self.wj, self.wdx, self.wr = i[mixed], j[mixed], dx[mixed], r[mixed]
+            keep = fi & fj
+            i, j, dx, r = i[keep], j[keep], dx[keep], r[keep]
+        self.i, self.j, self.dx, self.r = i, j, dx, r
         self.W = self.kernel.w(self.r, self.h, self.d)
         self.dW = self.kernel.dw(self.r, self.h, self.d)
         self.gW = (self.dW / np.where(self.r > 0, self.r, 1.0))[:, None] * self.dx
@@ -165,12 +187,25 @@ def limits(scene) -> dict:
     if visc is not None:
         nu = visc.params.get("nu") or visc.params["alpha"] * h * c0 / 8
         out["viscous"] = 0.125 * h * h / nu
+    for name, eff in scene.effects.items():  # limits a model owns (terms.LIMITS)
+        for key, (bound, _) in _terms.LIMITS.get((name, eff.model), lambda p, s: {})(eff.params, scene).items():
+            out[key] = bound
     return out
 
 
 REASONS = {"cfl": "CFL: dt < 0.25 h / (c0 + |v|max) (Monaghan 1992)",
            "force": "force: dt < 0.25 sqrt(h / |g|) (Monaghan 1992)",
            "viscous": "viscous diffusion: dt < 0.125 h^2 / nu (Morris, Fox & Zhu 1997)"}
+
+
+def _reason(scene, key):
+    if key in REASONS:
+        return REASONS[key]
+    for name, eff in scene.effects.items():
+        fn = _terms.LIMITS.get((name, eff.model))
+        if fn is not None and key in fn(eff.params, scene):
+            return fn(eff.params, scene)[key][1]
+    return key
 
 
 def resolve_dt(scene) -> float:
@@ -184,31 +219,51 @@ def resolve_dt(scene) -> float:
 
 
 def preflight(scene) -> list[Limit]:
-    """One refused Limit on time.dt per time-step criterion (CFL, force, viscous), named."""
+    """One refused Limit on time.dt per time-step criterion (CFL, force, viscous, and those the
+    declared models own), named; a model's integrator requirement (terms.REQUIRES) and a
+    pair term without a compiled loop under time.kernel = numba are SceneErrors here, before
+    anything is built."""
+    for name, eff in scene.effects.items():
+        need = _terms.REQUIRES.get((name, eff.model), {})
+        if "time.integrator" in need and scene.time["integrator"] not in need["time.integrator"]:
+            raise SceneError(scene.path, "time.integrator", f"effects.{name} = {eff.model} needs "
+                             f"time.integrator in {need['time.integrator']}", need["time.integrator"])
+        spec = fx.TERMS[("sph", name)][eff.model]
+        if scene.time["kernel"] == "numba" and "pairs" in spec.needs and not _terms.COMPILED.get((name, eff.model)):
+            raise SceneError(scene.path, f"effects.{name}", f"model {eff.model!r} has no compiled pair "
+                             "loop; run it with time.kernel = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
-    return [Limit("time.dt", dt, bound, f"{REASONS[k]}: bound {bound:.4g} s")
+    return [Limit("time.dt", dt, bound, f"{_reason(scene, k)}: bound {bound:.4g} s")
             for k, bound in limits(scene).items()]
 
 
 def resources(scene) -> Resources:
-    """Particles (fluid + wall) from the layout's counts; pair arrays for the Verlet list
-    (~ 1.5 pi (r_cut/dx)^2 / 2 pairs a particle, 12 float64 each); kept samples of x, v, rho, p
+    """Particles (fluid + wall) from the layout's counts; the pair list: compiled path, two
+    int32 a pair at 1.5x the lattice's pi (r_cut/dx)^2 / 2 pairs a particle (FastPairs);
+    numpy path, ~12 float64 a pair plus the binned candidates (3 int64 each, ~2.9x the pairs);
+    ~40 float64 a particle of state, bin-order copies and sums; kept samples of x, v, rho, p
     (6 float64 a fluid particle); steps t_end / dt."""
     g, tm = scene.geometry, scene.time
     kernel = KERNELS[g["kernel"]]
     layers = g["wall_layers"] or math.ceil(kernel.support * g["h_factor"])
     nf, nw = counts(dict(g, wall_layers=layers), scene.path)
-    pairs = (nf + nw) * 0.75 * math.pi * (kernel.support * g["h_factor"]) ** 2
+    ratio = kernel.support * g["h_factor"]  # r_cut / dx
+    pairs = (nf + nw) * math.pi * ratio ** 2 / 2
+    if tm["kernel"] == "numba":
+        pair_bytes = FastPairs.capacity_bytes(nf + nw, ratio)
+    else:
+        pair_bytes = 8.0 * (12 + 3 * 2.9 * 2) * pairs
     dt = resolve_dt(scene)
     steps = steps_of(tm["t_end"], dt)
     samples = tm["samples"] + 2
-    return Resources(8.0 * (12 * pairs + 16 * (nf + nw) + 6 * nf * samples), steps,
+    return Resources(pair_bytes + 8.0 * (40 * (nf + nw) + 6 * nf * samples), steps,
                      ("geometry.dx", "geometry.width", "geometry.height", "time.samples"),
                      f"{nf + nw:.3g} particles, {pairs:.3g} pairs", step_keys=("time.dt", "time.t_end"))
 
 
 def build(scene):
-    """The State with its terms built from the declared effects only, and accel(x, v)."""
+    """The State with its terms built from the declared effects only, and accel(x, v): the
+    compiled pair loops (time.kernel = numba, reference/sph/fast.py) or the numpy terms."""
     S = State(scene)
     S.eos = S.eos_inverse = None
     terms = fx.build_terms(scene, S)
@@ -216,19 +271,51 @@ def build(scene):
     xw0, vw = S.layout.walls, S.layout.wall_v
     nf = S.nf
     clock = {"t": 0.0}
+    P = FastPairs(S, terms, scene.path) if scene.time["kernel"] == "numba" else None
+    part = lambda name: [t.parts[name] for t in terms if name in t.parts]  # noqa: E731
+    split, returned, prepare = part("split"), part("returned"), part("prepare")
+    before, after = part("before"), part("after")
+
+    def evaluate(S):
+        for fn in before:
+            fn(S)
+        if P is None:
+            S.set_pairs()
+            for t in terms:
+                t.apply(S)
+            return
+        P.neighbours(S)
+        fused = False
+        for t in terms:
+            if t.spec.stage == "force" and not fused:
+                for fn in prepare:
+                    fn(S)
+                P.forces(S)
+                fused = True
+            fast = t.parts.get("fast")
+            if callable(fast):
+                fast(S, P)
+            elif fast is None:
+                t.apply(S)
+        if not fused and P.active():
+            P.forces(S)
 
     def accel(xf, vf):
-        S.x[:nf], S.v[:nf] = xf, vf
+        S.x[:nf] = xf
+        S.v[:nf] = split[0](S, vf) if split else vf
         S.x[nf:] = xw0 + vw * clock["t"]
         S.vv[:] = S.v
-        S.set_pairs()
-        S.a = np.zeros_like(S.x)
-        for t in terms:
-            t.apply(S)
+        S.a, S.at = np.zeros_like(S.x), np.zeros_like(S.x)
+        evaluate(S)
+        for fn in after:
+            fn(S)
         S.first = False
         clock["t"] += S.dt
-        return S.a[:nf].copy()
+        a = S.a[:nf].copy()
+        S.a_prev = a
+        return returned[0](S, a) if returned else a
 
+    S.transport = bool(split)
     return S, terms, x0, v0, accel
 
 
@@ -246,15 +333,16 @@ def simulate(scene) -> Trajectory:
         per = max(1, n_steps // tm["samples"])
     S.dt = dt
     setup = time.perf_counter() - t0
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     c = start(x0, v0, accel, dt, tm["integrator"])
     idx = sample_steps(n_steps, per)
     S_n = len(idx)
     xs, vs = np.empty((S_n, S.nf, 2)), np.empty((S_n, S.nf, 2))
     rho, p = np.empty((S_n, S.nf)), np.empty((S_n, S.nf))
 
-    def sample(k, n, c):
-        xs[k], vs[k], rho[k], p[k] = c.x, c.v, S.rho[: S.nf], S.p[: S.nf]
+    def sample(k, n, c):  # with a transport velocity c.v = v + dt/2 a~ (Adami et al. 2013), after step 0
+        v = c.v - 0.5 * dt * S.at_prev if S.transport and k > 0 else c.v
+        xs[k], vs[k], rho[k], p[k] = c.x, v, S.rho[: S.nf], S.p[: S.nf]
 
     vlim = tm["max_mach"] * S.c0
 
@@ -266,11 +354,11 @@ def simulate(scene) -> Trajectory:
 
     sample(0, 0, c)
     run(c, accel, dt, n_steps, tm["integrator"], sample=sample, every=per, guard=guard)
-    run_s = time.perf_counter() - t1
+    run_s, run_cpu_s = time.perf_counter() - t1, time.process_time() - c1
     t = idx.astype(float) * dt
     ke = 0.5 * (S.m[: S.nf] * (vs * vs).sum(-1)).sum(-1)
     return Trajectory(t, xs, vs, None, fields=dict(rho=rho, p=p, ke=ke),
-                      meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, n_fluid=S.nf,
+                      meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, run_cpu_s=run_cpu_s, n_fluid=S.nf,
                                 n_wall=S.n - S.nf, walls=S.layout.walls, mass=float(S.m[0]),
                                 h=S.h, dx=scene.geometry["dx"], kernel=scene.geometry["kernel"],
                                 integrator=f"{tm['integrator']} (eq. {EQUATION[tm['integrator']]})",

@@ -176,16 +176,17 @@ def _bench_in_child(cmds, warm, steps):
         for c in cmds:
             lmp.command(c)
         lmp.command(f"run {warm}")
-        t0 = _t.perf_counter()
+        t0, c0 = _t.perf_counter(), _t.process_time()
         lmp.command(f"run {steps} pre no post no")
-        return _t.perf_counter() - t0
+        return _t.perf_counter() - t0, _t.process_time() - c0
     finally:
         lmp.close()
 
 
-def time_steps(scene, steps: int, warm: int = 10, timeout=1800) -> tuple[float, int]:
-    """Seconds for `steps` LAMMPS steps of the scene after `warm` warm-up steps (setup excluded),
-    and the fluid particle count; in a child process."""
+def time_steps(scene, steps: int, warm: int = 10, timeout=1800) -> tuple[float, int, float]:
+    """Wall seconds for `steps` LAMMPS steps of the scene after `warm` warm-up steps (setup
+    excluded), the fluid particle count and the CPU seconds of those steps; in a child process."""
     from .child import run_isolated
     cmds, nf, *_ = build_script(scene)
-    return run_isolated(_bench_in_child, cmds, warm, steps, timeout=timeout), nf
+    wall, cpu = run_isolated(_bench_in_child, cmds, warm, steps, timeout=timeout)
+    return wall, nf, cpu

@@ -130,11 +130,11 @@ def _run_in_child(d):
 
     grab()
     solver.add_post_step_callback(post_step)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     solver.solve(show_progress=False)
-    run_s = time.perf_counter() - t1
+    run_s, run_cpu_s = time.perf_counter() - t1, time.process_time() - c1
     return dict(t=np.array(ts), x=np.array(xs), v=np.array(vs), rho=np.array(rhos), p=np.array(ps),
-                steps=count["n"], setup_s=setup_s, run_s=run_s)
+                steps=count["n"], setup_s=setup_s, run_s=run_s, run_cpu_s=run_cpu_s)
 
 
 def run_pysph(scene, timeout=1800):

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from scipy.spatial import cKDTree
+
 from reference.sph.smoothing import KERNELS
-from reference.sph.pairs import pairs
 from reference.schema import SceneError
 from ..analytic import SOLUTIONS
 from ..analytic import sph as an
@@ -128,7 +129,6 @@ def max_mach(traj, scene) -> float:
 @observable("min_spacing", method=M)
 def min_spacing(traj, scene) -> float:
     """min over samples of the nearest-neighbour distance / dx (clumping: tensile instability)."""
-    from scipy.spatial import cKDTree
     g = scene.geometry
     box = np.array([g["width"], g["height"]]) if g["kind"] == "periodic" else None
     out = np.inf
@@ -153,6 +153,19 @@ def momentum_drift(traj, scene) -> float:
 def _dx(traj, scene):
     """The particle spacing of the run (a convergence study passes the base scene, not the swept one)."""
     return traj.meta.get("dx", scene.geometry["dx"])
+
+
+def pairs(x, r_cut, box):
+    """Pairs i < j closer than r_cut in the periodic box (x (N, 2), box (2,) lengths), by
+    scipy's cKDTree: the judges' own search, not the engine's binned one. Returns i, j,
+    dx = x_i - x_j (minimum image) (P, 2), r (P,)."""
+    xw = np.mod(x, box)
+    xw = np.where(xw >= box, 0.0, xw)  # mod can round up to the box length
+    ij = cKDTree(xw, boxsize=box).query_pairs(r_cut * (1 - 1e-12), output_type="ndarray")
+    i, j = ij[:, 0], ij[:, 1]
+    dx = x[i] - x[j]
+    dx -= box * np.round(dx / box)
+    return i, j, dx, np.sqrt((dx * dx).sum(1))
 
 
 def _interp_setup(traj, scene):

@@ -1,0 +1,121 @@
+"""The compiled path of reference.sph (time.kernel = "numba"): per step, the chapter's binned
+counting sort (10.2.5, reference.neighbors.Bins), one compiled walk over the bins that lists
+the pairs within the support, and compiled loops over that list for the declared terms
+(reference/sph/kernels.py). Each pair term of terms.py names its loop (`fast=`); the force
+terms are fused into one loop. A declared pair term without one is refused (SceneError):
+its scene runs with time.kernel = "numpy", the readable statement, by choice.
+
+Arrays in bin order carry a trailing s (xs, fl, ...); `unsort` maps a sum back to particle order.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..neighbors import Bins
+from ..schema import SceneError
+from . import kernels as K
+from .pairs import box_arrays
+
+
+def fused_codes(terms, path):
+    """The codes and parameters of the fused force loop (the `fast` dicts of the declared pair
+    terms), or a SceneError naming the first pair term that has no compiled loop. A `fast`
+    callable runs at its term's stage instead (density, dummy walls)."""
+    codes = dict(pcode=0, vcode=0, tcode=0, wcode=0, transport=False)
+    prm = np.zeros(len(K.PRM))
+    for t in terms:
+        if "pairs" not in t.spec.needs:
+            continue
+        fast = t.parts.get("fast")
+        if fast is None:
+            raise SceneError(path, f"effects.{t.spec.effect}",
+                             f"model {t.spec.model!r} has no compiled pair loop; run it with "
+                             "time.kernel = \"numpy\" (the readable path)", ("numpy",))
+        if isinstance(fast, dict):
+            for k, v in fast.items():
+                if k in codes:
+                    codes[k] = v
+                else:
+                    prm[K.SLOT[k]] = v
+    return codes, prm
+
+
+class FastPairs:
+    """The binned pair list of one step and the compiled loops over it."""
+
+    def __init__(self, S, terms, path):
+        self.codes, self.prm = fused_codes(terms, path)
+        self.prm[K.SLOT["h"]], self.prm[K.SLOT["c0"]], self.prm[K.SLOT["rho0"]] = S.h, S.c0, S.rho0
+        self.prm[K.SLOT["w_dx"]] = S.w_dx
+        self.lo, self.hi, self.periodic = box_arrays(S.layout.box, 2)
+        self.cut = S.r_cut * (1 - 1e-12)
+        self.kcode, self.sigma = K.KERNEL_CODE[S.kernel.name], float(S.kernel.sigma[2])
+        self.prm[K.SLOT["sigma"]] = self.sigma
+        c = self.codes
+        self.loop = K.force_loop(int(c["pcode"]), int(c["vcode"]), int(c["tcode"]), int(c["wcode"]),
+                                 bool(S.walls_in), bool(c["transport"]))
+        self.dcode = next((t.parts["dcode"] for t in terms if "dcode" in t.parts), 0)
+        self.eps = next((t.params["epsilon"] for t in terms if t.spec.effect == "tensile"), 0.0)
+        self._alloc(int(self.per_particle(S.r_cut / S.dx0) * S.n) + 16)
+
+    @staticmethod
+    def per_particle(r_cut_over_dx):
+        """Capacity per particle: 1.5x the pairs of the lattice (half of pi (r_cut/dx)^2)."""
+        return 1.5 * math.pi * r_cut_over_dx ** 2 / 2 + 4
+
+    @classmethod
+    def capacity_bytes(cls, n, r_cut_over_dx):
+        """Bytes of the pair arrays for n particles (resources(): 8 B a pair, two int32)."""
+        return 8.0 * (cls.per_particle(r_cut_over_dx) * n + 16)
+
+    def _alloc(self, cap):
+        self.pt, self.wlist = np.empty(cap, np.int32), np.empty(cap, np.int32)
+
+    def neighbours(self, S):
+        """Bin the particles, gather the state in bin order, list the pairs and sum the
+        declared density (dens: sum m W, or the continuity rate) on the way."""
+        b = Bins(S.x, self.cut, self.lo, self.hi, self.periodic)
+        self.order = o = b.order
+        self.xs, vs, self.ms, self.fl = K.gather_walk(o, S.x, S.vv, S.m, S.is_fluid)
+        self.offs = np.empty(S.n + 1, np.int64)
+        length = self.hi - self.lo
+        while True:
+            self.dens = np.zeros(S.n)
+            n, nw = K.build_pairs(self.xs, vs, self.ms, self.fl, b.start, b.shape, self.periodic, length,
+                                  self.cut, self.kcode, self.sigma, S.h, S.wall_wall, S.walls_in, self.dcode,
+                                  self.dens, self.offs, self.pt, self.wlist)
+            if n >= 0:
+                break
+            self._alloc(2 * len(self.pt))  # a compressed state: more pairs than the lattice's
+        self.npairs, self.nwall = n, nw
+        self.dens = self.unsort(self.dens)
+
+    def unsort(self, vs):
+        return K.put(self.order, vs)
+
+    def dummy_sums(self, S):
+        """(sw, sp, rr, sv) per wall particle (Nw,), (Nw, 2)."""
+        nw = S.n - S.nf
+        sw, sp, rr, sv = np.zeros(nw), np.zeros(nw), np.zeros((nw, 2)), np.zeros((nw, 2))
+        K.dummy_sums(self.offs, self.pt, self.wlist[: self.nwall], self.xs, self.fl, self.order, S.nf,
+                     self.periodic, self.hi - self.lo, self.kcode, self.sigma, S.h, S.p, S.rho, S.v, sw, sp, rr, sv)
+        return sw, sp, rr, sv
+
+    def active(self) -> bool:
+        """Whether any term is fused into the force loop."""
+        return any(bool(v) for v in self.codes.values())
+
+    def forces(self, S):
+        """Adds the fused pair accelerations to S.a (and the transport one to S.at)."""
+        o, c = self.order, self.codes
+        rho, p, q, vv = K.gather_forces(o, S.rho, S.p, S.vv)
+        a, at = np.zeros((S.n, 2)), np.zeros((S.n, 2))
+        As = K.take(o, S.A) if c["transport"] else np.zeros((1, 2, 2))
+        R = np.where(p < 0, self.eps * np.abs(p) / rho ** 2, 0.0) if c["tcode"] else p
+        self.loop(self.offs, self.pt, self.xs, self.fl, self.ms, rho, p, vv, q, R, self.prm,
+                  self.hi - self.lo, self.kcode, bool(self.periodic[0]), bool(self.periodic[1]), As, a, at)
+        K.put_add(o, a, S.a)
+        if c["transport"]:
+            K.put_add(o, at, S.at)

@@ -1,0 +1,100 @@
+"""The compiled SPH path (reference/sph/kernels.py, fast.py: binned pair loops) against the
+readable numpy statement of every term (time.kernel = "numpy"): the same accelerations,
+densities and pressures to round-off, model by model, kernel by kernel, on disordered states
+of open, channel and periodic layouts; and the refusals of the compiled path."""
+import numpy as np
+import pytest
+
+from reference import sph
+from reference.schema import SceneError
+from reference.sph import terms
+from validate import cases
+
+ROUND_OFF = 1e-11  # relative to the largest |a|, |rho|: the sums differ only in their order
+
+MODELS = [
+    ("dam_break", {}),  # continuity, Tait, dummy walls, symmetric, artificial, gravity
+    ("hydrostatic", {"effects.walls.model": "fixed"}),
+    ("hydrostatic", {"effects.walls": {"model": "repulsive", "D": 49.0}}),
+    ("hydrostatic", {"effects.walls.model": "fixed", "effects.density.model": "continuity_half_step",
+                     "time.integrator": "velocity_verlet", "geometry.kernel": "lucy", "geometry.h_factor": 2.6}),
+    ("couette", {}),  # summation, linear EOS, moving dummy walls, Morris, periodic x
+    ("taylor_green", {"effects.pressure.model": "chapter"}),
+    ("taylor_green", {"effects.viscosity": {"model": "laplacian", "nu": 0.01}, "geometry.kernel": "wendland_c2"}),
+    ("taylor_green", {"effects.viscosity": {"model": "laplacian", "nu": 0.01, "kernel": "same"},
+                      "geometry.kernel": "poly6", "geometry.h_factor": 2.6}),
+    ("taylor_green", {"effects.density.model": "summation", "effects.pressure.model": "adami",
+                      "time.integrator": "velocity_verlet", "geometry.kernel": "spiky", "geometry.h_factor": 2.6,
+                      "effects.transport": {"model": "adami2013", "p_background": 1.0}}),
+    ("tensile", {}),  # summation, artificial stress under tension
+]
+
+
+def _steps(name, sets, kernel, steps=4):
+    """(a, rho, p) after each of `steps` semi-implicit steps from a disordered state."""
+    s = cases.load(f"sph.{name}", quick=True).override(dict(sets, **{"time.kernel": kernel}))
+    S, _, x0, v0, accel = sph.build(s)
+    S.dt = sph.resolve_dt(s)
+    rng = np.random.default_rng(1)
+    x = x0 + 0.05 * s.geometry["dx"] * rng.standard_normal(x0.shape)
+    v = v0 + 0.01 * rng.standard_normal(v0.shape) * max(1.0, abs(s.initial["U"]))
+    out = []
+    for _ in range(steps):
+        a = accel(x, v)
+        out.append((a.copy(), S.rho.copy(), S.p.copy()))
+        v = v + S.dt * a
+        x = x + S.dt * v
+    return out
+
+
+@pytest.mark.parametrize("name,sets", MODELS, ids=[f"{n}-{'-'.join(f'{v}' for v in s.values()) or 'case'}"[:60]
+                                                   for n, s in MODELS])
+def test_compiled_pair_loops_equal_the_numpy_terms(name, sets):
+    fast, slow = _steps(name, sets, "numba"), _steps(name, sets, "numpy")
+    for k, ((a1, r1, p1), (a2, r2, p2)) in enumerate(zip(fast, slow)):
+        ea = np.abs(a1 - a2).max() / np.abs(a2).max()
+        er = np.abs(r1 - r2).max() / np.abs(r2).max()
+        ep = np.abs(p1 - p2).max() / max(np.abs(p2).max(), 1e-300)
+        assert max(ea, er, ep) < ROUND_OFF, f"step {k}: relative differences a {ea:.3g}, rho {er:.3g}, p {ep:.3g}"
+
+
+def test_every_pair_model_has_a_compiled_loop_and_is_listed():
+    """terms.COMPILED (read by pre-flight) lists exactly the pair models whose factory gives a
+    compiled `fast` part."""
+    from reference import effects as fx
+    pair_models = {(e, m) for e, models in fx.effects_of("sph").items() for m, spec in models.items()
+                   if "pairs" in spec.needs}
+    assert pair_models == set(terms.COMPILED), pair_models ^ set(terms.COMPILED)
+
+
+def test_a_pair_model_without_a_compiled_loop_is_refused(monkeypatch):
+    """Under time.kernel = numba a pair model without its loop is a SceneError naming the
+    effect and the way out; the numpy path runs it."""
+    monkeypatch.delitem(terms.COMPILED, ("viscosity", "morris"))
+    s = cases.load("sph.couette", quick=True)
+    with pytest.raises(SceneError) as e:
+        sph.preflight(s)
+    assert "effects.viscosity" in str(e.value) and "time.kernel" in str(e.value)
+    assert sph.preflight(s.override({"time.kernel": "numpy"}))
+
+
+def test_models_refuse_an_integrator_they_are_not_formulated_for():
+    s = cases.load("sph.hydrostatic", quick=True)
+    with pytest.raises(SceneError, match="velocity_verlet"):
+        sph.preflight(s.override({"effects.density.model": "continuity_half_step"}))
+    with pytest.raises(SceneError, match="velocity_verlet"):
+        sph.preflight(cases.load("sph.taylor_green", quick=True).override(
+            {"time.integrator": "semi_implicit_euler", "effects.transport": {"model": "adami2013", "p_background": 1.0}}))
+
+
+def test_the_pair_list_grows_for_compressed_states():
+    """More pairs than the lattice's capacity (a squeezed column) are found, not dropped."""
+    s = cases.load("sph.hydrostatic", quick=True)
+    S, terms_, x0, v0, accel = sph.build(s)
+    S.dt = sph.resolve_dt(s)
+    a_fast = accel(0.5 * x0, v0)  # twice the density: 4x the pairs of the lattice
+    s2 = s.override({"time.kernel": "numpy"})
+    S2, _, _, _, accel2 = sph.build(s2)
+    S2.dt = S.dt
+    a_np = accel2(0.5 * x0, v0)
+    assert np.abs(a_fast - a_np).max() < ROUND_OFF * np.abs(a_np).max()
