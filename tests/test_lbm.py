@@ -72,11 +72,12 @@ def test_benchmark_kernel_matches_specification():
     zero = np.zeros((9, lat.nx, lat.ny))
     lat_rho = f0.sum(0)
     streamed = lbm.stream(f0, lat_rho, lat)
-    f, g = f0.copy(), np.empty_like(f0)
+    f, g = numba_d2q9.pair(lat.nx, lat.ny)
+    f[:, :lat.nx, :lat.ny] = f0
     for _ in range(25):
-        numba_d2q9.periodic_bgk(f, g, lat.omega_plus)
+        numba_d2q9.periodic_bgk(f, g, lat.nx, lat.ny, lat.omega_plus)
         f, g = g, f
-    got = lbm.stream(f, lat_rho, lat) + zero
+    got = lbm.stream(np.ascontiguousarray(f[:, :lat.nx, :lat.ny]), lat_rho, lat) + zero
     want = lbm.step_numpy(streamed, lat, 25)
     assert np.abs(got - want).max() < 1e-14, np.abs(got - want).max()
 

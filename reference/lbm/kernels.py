@@ -4,11 +4,20 @@ One pass per step reads the 9 populations of a node, collides them (TRT with Guo
 BGK when w+ = w-), and pushes each post-collision population to its neighbour, eq. (10.37),
 or, across a wall, back into the node reversed (half-way bounce-back with the moving-wall
 term). Arithmetic is the specification's (reference.lbm.collide / stream) term by term, so
-the two agree to round-off (tests/test_lbm_fast.py). Layout f[a, x, y], y contiguous; the
+the two agree to round-off (tests/test_lbm.py). Layout f[a, x, y], y contiguous; the
 outer x loop is parallel (numba prange; numba.set_num_threads sets the thread count).
 A double-precision update moves 9 * 8 bytes in and 9 * 8 out: 144 B per cell.
+
+Storage (`pair`): the two population arrays are views into one buffer, each (9, nx + px,
+ny + py) with the logical lattice in [:, :nx, :ny]; the pads and the offset of the second
+array are chosen (`layout`) so that the 18 memory streams of a step (9 reads, 9 writes, on
+three rows) fall in distinct L1 sets. With power-of-two sizes every plane and row starts a
+multiple of 4 KiB apart: all 18 streams then share one set of the 8-way L1 and alias in the
+load/store unit, and the kernel ran at half speed at 1024^2 (docs/lbm.md, measured).
 """
 from __future__ import annotations
+
+import functools
 
 import numba as nb
 import numpy as np
@@ -138,10 +147,9 @@ def _push_boundary(g, x, y, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom):
             g[a, xd, yd] = o[a]
 
 
-def _collide_stream(f, g, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
-    """g <- stream(collide(f)); f, g (9, nx, ny) float64, ny >= 2. Interior rows take the
-    branch-free path, the edges the wall/wrap path."""
-    nx, ny = f.shape[1], f.shape[2]
+def _collide_stream(f, g, nx, ny, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
+    """g <- stream(collide(f)) on the lattice [:, :nx, :ny] of f, g (9, >= nx, >= ny) float64,
+    ny >= 2. Interior rows take the branch-free path, the edges the wall/wrap path."""
     for x in nb.prange(nx):
         edge = x == 0 or x == nx - 1
         rho, o = _collide_node(f, x, 0, wp, wm, Fx, Fy)
@@ -160,9 +168,9 @@ def _collide_stream(f, g, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
 
 def _run(kernel):
     """A jitted loop of n kernel steps with buffer swaps (no per-step Python dispatch)."""
-    def run(f, g, n, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
+    def run(f, g, nx, ny, n, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
         for _ in range(n):
-            kernel(f, g, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom)
+            kernel(f, g, nx, ny, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom)
             f, g = g, f
         return f
     return nb.njit(cache=True)(run)
@@ -210,11 +218,11 @@ def _bgk_node(f, g, x, xm, xp, y, ym, yp, omega):
 
 
 @nb.njit(parallel=True, fastmath=True, cache=True, boundscheck=False)
-def periodic_bgk(f, g, omega):
+def periodic_bgk(f, g, nx, ny, omega):
     """Periodic D2Q9 BGK without force, written for speed (the benchmark's kernel): pull the
     populations from x - c_a, collide, store; g <- collide(stream(f)) in pull form, which equals
-    stream(collide(.)) shifted by half a step. The interior rows in y are branch-free (SIMD)."""
-    nx, ny = f.shape[1], f.shape[2]
+    stream(collide(.)) shifted by half a step, on the lattice [:, :nx, :ny] of f, g. The
+    interior rows in y are branch-free (AVX2: 4 cells an instruction, docs/lbm.md)."""
     for x in nb.prange(nx):
         xm = x - 1 if x > 0 else nx - 1
         xp = x + 1 if x < nx - 1 else 0
@@ -225,12 +233,55 @@ def periodic_bgk(f, g, omega):
 
 
 @nb.njit(cache=True)
-def run_periodic_bgk(f, g, n, omega):
+def run_periodic_bgk(f, g, nx, ny, n, omega):
     """n steps of periodic_bgk with buffer swaps; returns the current buffer."""
     for _ in range(n):
-        periodic_bgk(f, g, omega)
+        periodic_bgk(f, g, nx, ny, omega)
         f, g = g, f
     return f
+
+
+L1_SETS, LINE = 64, 64  # a 32 KiB 8-way L1 of 64-byte lines (x86-64 since 2010; Zen 3 too)
+
+
+def _streams(nxp, nyp, delta, pull):
+    """Byte offsets (mod 4 KiB) of the 18 memory streams of a kernel at cell (1, 1), the
+    written array starting delta doubles after the read one: the pull kernel reads f_a at
+    x - c_a and writes g_a at x, the push kernel reads f_a at x and writes g_a at x + c_a."""
+    P = nxp * nyp
+    s, w = (-1, 0) if pull else (0, 1)
+    reads = [a * P + (1 + s * CX[a]) * nyp + 1 + s * CY[a] for a in range(9)]
+    writes = [delta + a * P + (1 + w * CX[a]) * nyp + 1 + w * CY[a] for a in range(9)]
+    return (8 * np.asarray(reads + writes)) % 4096
+
+
+@functools.lru_cache(maxsize=64)
+def layout(nx: int, ny: int) -> tuple[int, int, int]:
+    """(nx + px, ny + py, goff): the padded plane shape and the gap (doubles) between the two
+    arrays, smallest pads first, that put each of the 18 streams of either kernel, in either
+    direction (the arrays swap every step), in an L1 set of its own."""
+    best = None
+    for pad in range(0, 32):
+        for px in range(0, pad + 1):
+            nxp, nyp = nx + px, ny + pad - px
+            for goff in range(0, 512, 8):  # whole cache lines
+                d = 9 * nxp * nyp + goff
+                worst = max(np.bincount((_streams(nxp, nyp, dd, pull) // LINE) % L1_SETS, minlength=L1_SETS).max()
+                            for pull in (True, False) for dd in (d, -d))
+                if best is None or worst < best[0]:
+                    best = (worst, nxp, nyp, goff)
+                if best[0] == 1:
+                    return best[1:]
+    return best[1:]
+
+
+def pair(nx: int, ny: int):
+    """Two population arrays (9, nx + px, ny + py) float64, C-contiguous views of one buffer
+    laid out by `layout`; the lattice is [:, :nx, :ny] of each."""
+    nxp, nyp, goff = layout(nx, ny)
+    size = 9 * nxp * nyp
+    buf = np.empty(2 * size + goff)
+    return buf[:size].reshape(9, nxp, nyp), buf[size + goff:2 * size + goff].reshape(9, nxp, nyp)
 
 
 def stepper(lat):
@@ -239,9 +290,20 @@ def stepper(lat):
             bool(lat.walls), bool(lat.walls_x), float(lat.u_top), float(lat.u_bottom))
 
     run = run_parallel if lat.nx * lat.ny >= PARALLEL_CELLS else run_serial
+    nx, ny = lat.nx, lat.ny
+    a, b = pair(nx, ny)
+    state = {"view": None}
 
     def advance(f, n):
-        f = np.array(f, order="C", copy=True)
-        return run(f, np.empty_like(f), n, *args)
+        """f (9, nx, ny) -> after n steps; the returned view lives in the padded storage and
+        is used in place when handed back (no copy between chunks)."""
+        if f is not state["view"]:
+            a[:, :nx, :ny] = f
+            src, dst = a, b
+        else:
+            src, dst = (a, b) if state["src"] is a else (b, a)
+        out = run(src, dst, nx, ny, n, *args)
+        state["src"], state["view"] = out, out[:, :nx, :ny]
+        return state["view"]
 
     return advance

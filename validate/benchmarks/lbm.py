@@ -3,7 +3,10 @@ reference (numpy specification, the fused numba kernels) beside lbmpy (plain C, 
 AVX-512, both), on one and two threads, against the memory-bandwidth roofline measured in
 the same run (a STREAM triad a = b + s c in numba, 24 B per element; roofline MLUPS = BW / 144 B,
 since a double-precision D2Q9 update reads and writes 9 x 8 bytes at least).
-Timings: median of repeats of a fixed number of steps after a warm-up, time.perf_counter.
+Timings: repeats of a fixed number of steps after a warm-up, wall (time.perf_counter) and CPU
+(time.process_time) seconds; the reference and lbmpy are measured in alternation, two rounds of
+(reference, lbmpy) per size and thread count, and the medians span both rounds, so that a burst
+of load on the shared machine hits both alike.
 """
 from __future__ import annotations
 
@@ -17,17 +20,23 @@ from . import benchmark
 BYTES_PER_CELL = 144
 
 
-BEST = {}  # "last": the fastest repeat of the latest _median_time call
+BEST = {}  # "last": the fastest repeat of the latest _median_time call; "cpu": its CPU seconds
+
+
+def _times(fn, repeats):
+    """[(wall, cpu) seconds] of `repeats` calls after one warm-up."""
+    fn()  # warm-up
+    out = []
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fn()
+        out.append((time.perf_counter() - t0, time.process_time() - c0))
+    return out
 
 
 def _median_time(fn, repeats):
     """Median wall time of `repeats` calls after one warm-up; the fastest is kept in BEST["last"]."""
-    fn()  # warm-up
-    walls = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        walls.append(time.perf_counter() - t0)
+    walls = [w for w, _ in _times(fn, repeats)]
     BEST["last"] = float(np.min(walls))
     return float(np.median(walls))
 
@@ -53,16 +62,19 @@ def steps_for(cells: int) -> int:
     return max(5, int(2e7 / cells))
 
 
-def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> float:
-    """MLUPS of the reference: 'numpy' (the specification), 'numba-general' (the engine's fused
-    collide-stream kernel with walls and force support), 'numba-periodic' (the periodic BGK kernel)."""
+def reference_times(size: int, threads: int, variant: str, repeats: int) -> tuple[int, list]:
+    """(cells x steps, [(wall, cpu)]) of the reference: 'numpy' (the specification),
+    'numba-general' (the engine's fused collide-stream kernel with walls and force support),
+    'numba-periodic' (the periodic BGK kernel); the kernels on their padded storage."""
     import numba as nb
 
     from reference.lbm import kernels as k
     rng = np.random.default_rng(0)
-    f = (k.WT[:, None, None] * (1 + 0.01 * rng.standard_normal((9, size, size)))).copy()
-    g = np.empty_like(f)
+    f0 = k.WT[:, None, None] * (1 + 0.01 * rng.standard_normal((9, size, size)))
+    f, g = k.pair(size, size)  # the kernels' padded storage (reference/lbm/kernels.py)
+    f[:, :size, :size] = f0
     nb.set_num_threads(threads)
+    n = steps_for(size * size)
     if variant == "numpy":
         from reference import lbm
 
@@ -70,36 +82,49 @@ def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> floa
             omega_plus = omega_minus = 1 / 0.6
             force = np.zeros(2)
             walls = False
-        n = max(2, steps_for(size * size) // 20)
-        t = _median_time(lambda: lbm.step_numpy(f, Lat, n), repeats)
-    elif variant == "numba-general":
-        n = steps_for(size * size)
-        t = _median_time(lambda: k.run_parallel(f.copy(), g, n, 1 / 0.6, 1 / 0.6, 0.0, 0.0, False, False,
-                                                0.0, 0.0), repeats)
-    else:
-        n = steps_for(size * size)
-
-        t = _median_time(lambda: k.run_periodic_bgk(f, g, n, 1 / 0.6), repeats)
-    return size * size * n / t / 1e6, size * size * n / BEST["last"] / 1e6
+        n = max(2, n // 20)
+        return size * size * n, _times(lambda: lbm.step_numpy(f0, Lat, n), repeats)
+    if variant == "numba-periodic, unpadded":  # plain (9, n, n) arrays: the 4 KiB aliasing shown
+        f, g = f0.copy(), np.empty_like(f0)
+        return size * size * n, _times(lambda: k.run_periodic_bgk(f, g, size, size, n, 1 / 0.6), repeats)
+    if variant == "numba-general":
+        return size * size * n, _times(lambda: k.run_parallel(f, g, size, size, n, 1 / 0.6, 1 / 0.6, 0.0, 0.0,
+                                                                False, False, 0.0, 0.0), repeats)
+    return size * size * n, _times(lambda: k.run_periodic_bgk(f, g, size, size, n, 1 / 0.6), repeats)
 
 
-def lbmpy_mlups_child(sizes, variants, repeats) -> list:
-    """[(size, variant, threads, MLUPS)] measured inside a child process."""
+def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> tuple[float, float]:
+    """(median, best) MLUPS of reference_times."""
+    work, t = reference_times(size, threads, variant, repeats)
+    walls = [w for w, _ in t]
+    return work / np.median(walls) / 1e6, work / np.min(walls) / 1e6
+
+
+def lbmpy_times_child(size, variants, repeats) -> list:
+    """[(variant, threads, cells x steps, [(wall, cpu)])] of lbmpy at one size, in a child."""
     from lbmpy import LBMConfig, LBStencil, Method, Stencil
     from lbmpy.lbstep import LatticeBoltzmannStep
 
     from validate.adapters.lbmpy_engine import kernel_config
     out = []
     for name, threads, avx in variants:
-        for size in sizes:
-            step = LatticeBoltzmannStep(domain_size=(size, size), periodicity=(True, True),
-                                        lbm_config=LBMConfig(stencil=LBStencil(Stencil.D2Q9),
-                                                             method=Method.SRT, relaxation_rate=1 / 0.6,
-                                                             compressible=True),
-                                        config=kernel_config(threads, avx), name=f"b{size}")
-            n = steps_for(size * size)
-            t = _median_time(lambda: step.run(n), repeats)
-            out.append((size, name, threads, size * size * n / t / 1e6, size * size * n / BEST["last"] / 1e6))
+        step = LatticeBoltzmannStep(domain_size=(size, size), periodicity=(True, True),
+                                    lbm_config=LBMConfig(stencil=LBStencil(Stencil.D2Q9),
+                                                         method=Method.SRT, relaxation_rate=1 / 0.6,
+                                                         compressible=True),
+                                    config=kernel_config(threads, avx), name=f"b{size}")
+        n = steps_for(size * size)
+        out.append((name, threads, size * size * n, _times(lambda: step.run(n), repeats)))
+    return out
+
+
+def lbmpy_mlups_child(sizes, variants, repeats) -> list:
+    """[(size, variant, threads, median MLUPS, best MLUPS)] measured inside a child process."""
+    out = []
+    for size in sizes:
+        for name, threads, work, t in lbmpy_times_child(size, variants, repeats):
+            walls = [w for w, _ in t]
+            out.append((size, name, threads, work / np.median(walls) / 1e6, work / np.min(walls) / 1e6))
     return out
 
 
@@ -110,66 +135,79 @@ def has_avx512() -> bool:
         return False
 
 
+def _row(size, engine, variant, threads, work, times):
+    walls, cpus = [w for w, _ in times], [c for _, c in times]
+    return dict(size=size, engine=engine, variant=variant, threads=threads,
+                mlups=work / np.median(walls) / 1e6, best_mlups=work / np.min(walls) / 1e6,
+                cpu_mlups=work * threads / np.median(cpus) / 1e6)
+
+
+def _lbmpy_variants(t):
+    out = [("plain C", 1, False)] if t == 1 else [("OpenMP", t, False)]
+    if has_avx512():
+        out.append(("AVX-512", 1, True) if t == 1 else ("AVX-512 + OpenMP", t, True))
+    return out
+
+
 @benchmark("lbm_mlups", "LBM D2Q9 BGK, periodic: MLUPS of the reference and lbmpy beside the roofline")
 def mlups(quick: bool) -> dict:
+    import importlib.util
+
+    from validate.adapters.child import EngineError, run_isolated
     sizes = [64, 128] if quick else [256, 1024]
-    repeats = 1 if quick else 5
+    repeats = 1 if quick else 4
     cores = min(2, os.cpu_count() or 1)
     thread_counts = sorted({1, cores})
-    rows, notes = [], []
-    roof = {}
+    rows, notes, roof = [], [], {}
     for t in thread_counts:
         bw = triad_bandwidth(t, 2 ** 21 if quick else 2 ** 24, 2 if quick else 5)
         roof[t] = bw / BYTES_PER_CELL / 1e6
         for size in sizes:
             rows.append(dict(size=size, engine="roofline", variant=f"triad {bw / 1e9:.1f} GB/s / 144 B",
-                             threads=t, mlups=roof[t], best_mlups=None))
+                             threads=t, mlups=roof[t], best_mlups=None, cpu_mlups=None))
+    lbmpy = importlib.util.find_spec("lbmpy") is not None
+    if not lbmpy:
+        notes.append("lbmpy: n/a (lbmpy is not installed)")
     for size in sizes:
         for t in thread_counts:
-            variants = ["numba-periodic", "numba-general"] + (["numpy"] if t == 1 else [])
-            for v in variants:
-                med, best = reference_mlups(size, t, v, repeats)
-                rows.append(dict(size=size, engine="reference", variant=v, threads=t, mlups=med,
-                                 best_mlups=best))
-    from validate.adapters.lbmpy_engine import _supports
-    from validate.adapters.child import EngineError, run_isolated
-    reason = None
-    try:
-        import importlib.util
-        reason = None if importlib.util.find_spec("lbmpy") else "lbmpy is not installed"
-    except ImportError as e:
-        reason = str(e)
-    if reason is None:
-        variants = [("plain C", 1, False)]
-        if cores > 1:
-            variants.append((f"OpenMP", cores, False))
-        if has_avx512():
-            variants.append(("AVX-512", 1, True))
-            if cores > 1:
-                variants.append(("AVX-512 + OpenMP", cores, True))
-        try:
-            for size, name, t, m, best in run_isolated(lbmpy_mlups_child, sizes, variants, repeats,
-                                                       timeout=900):
-                rows.append(dict(size=size, engine="lbmpy", variant=name, threads=t, mlups=m,
-                                 best_mlups=best))
-        except EngineError as e:
-            notes.append(f"lbmpy: n/a ({e})")
-    else:
-        notes.append(f"lbmpy: n/a ({reason})")
+            ref, peer = {}, {}
+            for _ in range(2):  # two rounds of (reference, lbmpy), pooled
+                for v in ["numba-periodic", "numba-periodic, unpadded", "numba-general"] + (["numpy"] if t == 1 else []):
+                    work, times = reference_times(size, t, v, repeats)
+                    ref.setdefault(v, [work, []])[1].extend(times)
+                if lbmpy:
+                    try:
+                        for name, th, work, times in run_isolated(lbmpy_times_child, size, _lbmpy_variants(t),
+                                                                  repeats, timeout=900):
+                            peer.setdefault((name, th), [work, []])[1].extend(times)
+                    except EngineError as e:
+                        notes.append(f"lbmpy: n/a ({e})")
+                        lbmpy = False
+            rows += [_row(size, "reference", v, t, w, ts) for v, (w, ts) in ref.items()]
+            rows += [_row(size, "lbmpy", name, th, w, ts) for (name, th), (w, ts) in peer.items()]
     for r in rows:
         r["of_roofline"] = r["mlups"] / roof[r["threads"]]
-        best = [q["mlups"] for q in rows if q["engine"] == "lbmpy" and q["size"] == r["size"]
-                and q["threads"] == r["threads"]]
-        r["vs_best_lbmpy"] = r["mlups"] / max(best) if best else None
+        peers = [q for q in rows if q["engine"] == "lbmpy" and q["size"] == r["size"] and q["threads"] == r["threads"]]
+        r["vs_best_lbmpy"] = r["mlups"] / max(q["mlups"] for q in peers) if peers else None
+        cpu = [q["cpu_mlups"] for q in peers]
+        r["vs_best_lbmpy_cpu"] = (r["cpu_mlups"] / max(cpu) if cpu and r["cpu_mlups"] else None)
     import numba
-    notes.append(f"numba {numba.__version__}, threading layer {numba.threading_layer()}.")
+    from reference.lbm.kernels import layout
+    notes.append(f"numba {numba.__version__}, threading layer {numba.threading_layer()}; load average "
+                 f"{os.getloadavg()[0]:.1f} at the end (2 shared cores).")
     notes.append("MLUPS = cells x steps / median wall time; roofline = triad bandwidth / 144 B per cell "
                  "(9 doubles read + 9 written), measured in this run on the same threads.")
     notes.append("numba-periodic: the fused pull-form BGK kernel (tested against the numpy "
-                 "specification to round-off); numba-general: the engine's collide-stream kernel "
-                 "(walls, force, TRT); numpy: the readable specification (np.roll).")
-    notes.append("mlups: median of the repeats; best_mlups: the fastest repeat (the machine is shared, "
-                 "so bursts of other load hit single rows); of_roofline and vs_best_lbmpy use the medians.")
-    return dict(columns=["size", "engine", "variant", "threads", "mlups", "best_mlups", "of_roofline",
-                         "vs_best_lbmpy"],
+                 "specification to round-off) on its padded storage; 'unpadded': the same kernel on plain "
+                 "(9, n, n) arrays; numba-general: the engine's collide-stream kernel (walls, force, TRT); "
+                 "numpy: the readable specification (np.roll).")
+    notes.append("storage of the numba kernels: planes padded to " + ", ".join(
+        f"{n}^2 -> {layout(n, n)[0]} x {layout(n, n)[1]}" for n in sizes) + " (reference.lbm.kernels.layout: "
+                 "each of a step's 18 memory streams in its own L1 set; docs/lbm.md)")
+    notes.append("mlups: median over two alternating rounds of repeats; best_mlups: the fastest repeat; "
+                 "cpu_mlups: cells x steps x threads / median CPU seconds (what the kernel does per core it is "
+                 "given on a shared machine); of_roofline and vs_best_lbmpy use the wall medians, "
+                 "vs_best_lbmpy_cpu the CPU ones.")
+    return dict(columns=["size", "engine", "variant", "threads", "mlups", "best_mlups", "cpu_mlups", "of_roofline",
+                         "vs_best_lbmpy", "vs_best_lbmpy_cpu"],
                 rows=rows, notes=notes)
