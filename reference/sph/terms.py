@@ -83,23 +83,29 @@ def continuity(p, S):
                 fast=lambda S, P: integrate(S, P.dens), dcode=2)
 
 
-@fx.term(M, "density", "continuity_half_step", stage="density", needs=("pairs",))
+@fx.term(M, "density", "continuity_half_step", stage="density", needs=("pairs",),
+         params={"velocity": Field("str", "extrapolated", "velocity the continuity and viscous terms see: "
+                                   "fix sph's v(n) + dt a(n), or the integrator's half-step v(n+1/2)",
+                                   ("extrapolated", "half_step"))})
 def continuity_half_step(p, S):
     """The continuity equation (as `continuity`) integrated the way LAMMPS's fix sph and fix
     sph/stationary do (src/SPH/fix_sph.cpp; Ganzenmueller et al., LAMMPS SPH user guide 2011),
     with velocity Verlet: the pressure at x(n+1) comes from the half-step density
     rho(n+1/2) = rho(n) + dt/2 drho(n), then rho(n+1) = rho(n+1/2) + dt/2 drho(n+1); the
-    continuity and viscous terms see the extrapolated velocity v(n) + dt a(n). The density
-    lags the positions by half a step: the delayed restoring force drives the acoustic modes
-    (docs/sph.md, the LAMMPS hydrostatic tank)."""
+    continuity and viscous terms see the extrapolated velocity v(n) + dt a(n) (velocity =
+    "half_step": the integrator's v(n+1/2) instead). The density lags the positions by half a
+    step: the delayed restoring force drives the acoustic modes (docs/sph.md, the LAMMPS
+    hydrostatic tank)."""
     if S.integrator != "velocity_verlet":
         raise SceneError(S.path, "time.integrator", "effects.density = continuity_half_step is "
                          "fix sph's velocity-Verlet scheme: it needs time.integrator = velocity_verlet",
                          ("velocity_verlet",))
     last = {"drho": None}
 
+    extrapolate = p["velocity"] == "extrapolated"
+
     def vest(S):  # v(n+1/2) + dt/2 a(n) = v(n) + dt a(n), before the pairs are summed
-        if S.a_prev is not None:
+        if extrapolate and S.a_prev is not None:
             S.vv[: S.nf] = S.v[: S.nf] + 0.5 * S.dt * S.a_prev
 
     def integrate(S, drho):

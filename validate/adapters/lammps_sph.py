@@ -3,15 +3,18 @@ fix sph/stationary), run in a child process through lammps_core.
 
 LAMMPS's SPH has one kernel (Lucy, support = the pair cutoff), the Tait EOS with gamma = 7,
 the symmetric pressure force, Monaghan's artificial viscosity with mu = H v.x / (r^2 + 0.01 H^2)
-(H the cutoff) and the continuity density (drho) integrated by fix sph; walls are fixed
-particles whose density is integrated too (fix sph/stationary). Source: src/SPH/
+(H the cutoff) and the continuity density (drho) integrated by fix sph (velocity Verlet, the
+density at half steps, the pair style seeing v + dt a: the reference's density model
+continuity_half_step); walls are fixed particles whose density is integrated too
+(fix sph/stationary). Source: src/SPH/
 pair_sph_taitwater.cpp (docs/lammps.md). What the translation substitutes is recorded in
 traj.meta["notes"]: the Lucy kernel with H = support * h of the scene's kernel, fixed wall
 particles for dummy walls, no background pressure.
 
 Supported: tank and periodic scenes with eos = tait (gamma 7, p_background 0), density =
-continuity, pressure = symmetric, viscosity = artificial, optional gravity, walls fixed or
-dummy. Anything else is n/a with the reason.
+continuity_half_step (exact) or continuity (substituted, noted), pressure = symmetric,
+viscosity = artificial, optional gravity, walls fixed or dummy. Anything else is n/a with the
+reason.
 """
 from __future__ import annotations
 
@@ -34,16 +37,21 @@ REPORTS = Path(__file__).resolve().parents[2] / "reports" / "lammps"
 
 def supports(scene):
     e, g = scene.effects, scene.geometry
-    need = {"eos": "tait", "density": "continuity", "pressure": "symmetric", "viscosity": "artificial"}
-    for eff, model in need.items():
-        if eff not in e or e[eff].model != model:
+    need = {"eos": ("tait",), "density": ("continuity", "continuity_half_step"), "pressure": ("symmetric",),
+            "viscosity": ("artificial",)}
+    for eff, models in need.items():
+        if eff not in e or e[eff].model not in models:
             have = e[eff].model if eff in e else "none"
-            return f"LAMMPS sph/taitwater needs effects.{eff} = {model!r} (scene: {have!r})"
+            return f"LAMMPS sph/taitwater needs effects.{eff} in {models} (scene: {have!r})"
+    if e["density"].model == "continuity_half_step" and e["density"].params["velocity"] != "extrapolated":
+        return "fix sph hands the pair style the extrapolated velocity v + dt a (effects.density.velocity)"
     if e["eos"].params["gamma"] != 7.0 or e["eos"].params["p_background"] != 0.0:
         return "LAMMPS sph/taitwater fixes gamma = 7 and has no background pressure"
     extra = set(e) - set(need) - {"gravity", "walls"}
     if extra:
         return f"no LAMMPS SPH equivalent of effects {sorted(extra)}"
+    if "walls" in e and e["walls"].model == "repulsive":
+        return "repulsive walls (Monaghan 1994) take no part in the SPH sums; fix sph/stationary walls do"
     if g["kind"] == "channel":
         return "moving-wall channels are not translated (fix sph/stationary walls cannot move)"
     if scene.initial["velocity"] != "rest":
@@ -94,10 +102,16 @@ def build_script(scene):
             cmds.append(f"fix grav fluid gravity {num(gn)} vector {num(gp['gx'] / gn)} {num(gp['gy'] / gn)} 0.0")
     cmds += ["fix e2d all enforce2d", f"timestep {num(dt)}", f"neighbor {num(0.3 * H)} bin",
              "neigh_modify every 1 delay 0 check yes"] + NAN_GUARD
+    wall = scene.effects["walls"].model if "walls" in scene.effects else "no"
     notes = [f"LAMMPS sph/taitwater: Lucy kernel with support H = {H:.4g} m (the scene's kernel support); "
              "Tait gamma = 7; Monaghan viscosity with H in mu",
-             "walls: fixed particles (fix sph/stationary, density integrated) in place of "
-             f"{scene.effects['walls'].model if 'walls' in scene.effects else 'no'} walls"]
+             "fix sph: velocity Verlet with the density at half steps and the velocity extrapolated "
+             "(the reference's effects.density = continuity_half_step)"
+             + ("" if scene.effects["density"].model == "continuity_half_step" and
+                tm["integrator"] == "velocity_verlet" else
+                f" in place of {scene.effects['density'].model} with {tm['integrator']}"),
+             "walls: fixed particles (fix sph/stationary, density integrated)"
+             + ("" if wall == "fixed" else f" in place of {wall} walls")]
     return cmds, len(x0), dt, per, tm["samples"], notes
 
 

@@ -119,6 +119,16 @@ def velocity_field_error(traj, scene) -> float:
     return float((err[1:] / amp[1:]).max())
 
 
+@observable("trajectory_difference", method=M, pair=True)
+def trajectory_difference(traj, other, scene) -> float:
+    """max_t,i |x_i(t) - x_i,other(t)| / dx: this run against the `against` engine's run of the
+    same scene, sample by sample (fluid particles in the same order)."""
+    if other.x.shape != traj.x.shape:
+        raise Unmeasurable(f"the other run sampled {other.x.shape[0]} states of {other.x.shape[1]} "
+                           f"particles, this one {traj.x.shape[0]} of {traj.x.shape[1]}")
+    return float(np.max(np.abs(traj.x - other.x)) / _dx(traj, scene))
+
+
 @observable("max_mach", method=M)
 def max_mach(traj, scene) -> float:
     """max over samples and particles of |v| / c0: the stability criterion of an at-rest lattice."""
@@ -137,6 +147,17 @@ def min_spacing(traj, scene) -> float:
         d, _ = cKDTree(xx, boxsize=box).query(xx, k=2)
         out = min(out, d[:, 1].min())
     return float(out / _dx(traj, scene))
+
+
+@observable("wall_gap", method=M)
+def wall_gap(traj, scene) -> float:
+    """min over samples and fluid particles of the distance to the tank's walls (x = 0,
+    x = width, y = 0) over dx: the fluid starts dx/2 from them; <= 0 means it leaked out."""
+    g = scene.geometry
+    if g["kind"] != "tank":
+        raise Unmeasurable(f"wall_gap is the tank's measure (geometry.kind = {g['kind']!r})")
+    x, y = traj.x[..., 0], traj.x[..., 1]
+    return float(min(x.min(), (g["width"] - x).min(), y.min()) / _dx(traj, scene))
 
 
 @observable("momentum_drift", method=M)
