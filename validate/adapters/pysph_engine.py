@@ -52,6 +52,10 @@ def _supports(scene):
     extra = set(e) - {"eos", "density", "pressure", "viscosity", "gravity", "walls"}
     if extra:
         return f"no PySPH WCSPH equivalent of effects {sorted(extra)}"
+    if "density" in e and e["density"].model not in ("summation", "continuity"):
+        return f"no PySPH WCSPH equivalent of density {e['density'].model!r} (LAMMPS fix sph's half-step scheme)"
+    if "walls" in e and e["walls"].model == "repulsive":
+        return "repulsive walls (Monaghan 1994) take no part in the SPH sums; PySPH's solids do"
     return None
 
 
