@@ -98,3 +98,22 @@ def test_the_pair_list_grows_for_compressed_states():
     S2.dt = S.dt
     a_np = accel2(0.5 * x0, v0)
     assert np.abs(a_fast - a_np).max() < ROUND_OFF * np.abs(a_np).max()
+
+
+def test_the_pair_list_is_kept_within_its_skin_and_rebuilt_beyond():
+    """The Verlet list is reused while no particle has moved half the skin, rebuilt once one
+    has, and the sums over it equal the readable path's in both cases."""
+    s = cases.load("sph.dam_break", quick=True)
+    S, _, x0, v0, accel = sph.build(s)
+    S2, _, _, _, accel2 = sph.build(s.override({"time.kernel": "numpy"}))
+    S.dt = S2.dt = sph.resolve_dt(s)
+    P = S.fast
+    assert P.skin > 0
+    accel(x0, v0), accel2(x0, v0)
+    for shift, rebuilds in [(0.45, 1), (0.55, 2)]:  # one particle moves, in skins (rebuilt past 0.5)
+        x = x0.copy()
+        x[7, 0] += shift * P.skin
+        a, a_np = accel(x, v0), accel2(x, v0)
+        assert P.rebuilds == rebuilds
+        assert np.abs(a - a_np).max() < ROUND_OFF * np.abs(a_np).max()
+        assert np.abs(S.rho - S2.rho).max() < ROUND_OFF * S2.rho.max()

@@ -272,6 +272,7 @@ def build(scene):
     nf = S.nf
     clock = {"t": 0.0}
     P = FastPairs(S, terms, scene.path) if scene.time["kernel"] == "numba" else None
+    S.fast = P  # the compiled pair list (tests read its rebuild count)
     part = lambda name: [t.parts[name] for t in terms if name in t.parts]  # noqa: E731
     split, returned, prepare = part("split"), part("returned"), part("prepare")
     before, after = part("before"), part("after")

@@ -1,6 +1,7 @@
-"""The compiled path of reference.sph (time.kernel = "numba"): per step, the chapter's binned
-counting sort (10.2.5, reference.neighbors.Bins), one compiled walk over the bins that lists
-the pairs within the support, and compiled loops over that list for the declared terms
+"""The compiled path of reference.sph (time.kernel = "numba"): the chapter's binned counting
+sort (10.2.5, reference.neighbors.Bins) and one compiled walk over the bins list the pairs
+within the support plus a skin (a Verlet list, kept until a particle has moved half the
+skin), and compiled loops over that list sum the declared terms each step
 (reference/sph/kernels.py). Each pair term of terms.py names its loop (`fast=`); the force
 terms are fused into one loop. A declared pair term without one is refused (SceneError):
 its scene runs with time.kernel = "numpy", the readable statement, by choice.
@@ -17,6 +18,12 @@ from ..neighbors import Bins
 from ..schema import SceneError
 from . import kernels as K
 from .pairs import box_arrays
+
+# skin of the kept pair list, a fraction of the support: the list holds the pairs within
+# (1 + SKIN) r_cut and is rebuilt when a particle has moved SKIN r_cut / 2 (LAMMPS's dam break
+# keeps 0.3 H; here 0.05-0.15 ran fastest on the dam break, 0.3 lost most of the gain: the
+# loops branch over the skin's pairs; docs/sph.md)
+SKIN = 0.1
 
 
 def fused_codes(terms, path):
@@ -51,6 +58,11 @@ class FastPairs:
         self.prm[K.SLOT["w_dx"]] = S.w_dx
         self.lo, self.hi, self.periodic = box_arrays(S.layout.box, 2)
         self.cut = S.r_cut * (1 - 1e-12)
+        self.prm[K.SLOT["cut"]] = self.cut
+        # a skin needs >= 3 bins of the listed cutoff on each periodic axis (one minimum image)
+        fits = all(L >= 3 * (1 + SKIN) * self.cut for L, per in zip(self.hi - self.lo, self.periodic) if per)
+        self.skin = SKIN * self.cut if fits else 0.0
+        self.x_ref, self.rebuilds = None, 0
         self.kcode, self.sigma = K.KERNEL_CODE[S.kernel.name], float(S.kernel.sigma[2])
         self.prm[K.SLOT["sigma"]] = self.sigma
         c = self.codes
@@ -58,7 +70,7 @@ class FastPairs:
                                  bool(S.walls_in), bool(c["transport"]))
         self.dcode = next((t.parts["dcode"] for t in terms if "dcode" in t.parts), 0)
         self.eps = next((t.params["epsilon"] for t in terms if t.spec.effect == "tensile"), 0.0)
-        self._alloc(int(self.per_particle(S.r_cut / S.dx0) * S.n) + 16)
+        self._alloc(int(self.per_particle((self.cut + self.skin) / S.dx0) * S.n) + 16)
 
     @staticmethod
     def per_particle(r_cut_over_dx):
@@ -67,30 +79,51 @@ class FastPairs:
 
     @classmethod
     def capacity_bytes(cls, n, r_cut_over_dx):
-        """Bytes of the pair arrays for n particles (resources(): 8 B a pair, two int32)."""
-        return 8.0 * (cls.per_particle(r_cut_over_dx) * n + 16)
+        """Bytes of the pair arrays for n particles (resources(): 8 B a pair, two int32), with
+        the skin."""
+        return 8.0 * (cls.per_particle((1 + SKIN) * r_cut_over_dx) * n + 16)
 
     def _alloc(self, cap):
         self.pt, self.wlist = np.empty(cap, np.int32), np.empty(cap, np.int32)
 
     def neighbours(self, S):
-        """Bin the particles, gather the state in bin order, list the pairs and sum the
-        declared density (dens: sum m W, or the continuity rate) on the way."""
-        b = Bins(S.x, self.cut, self.lo, self.hi, self.periodic)
+        """The pair list (kept while no particle has moved half the skin; rebuilt by binning
+        and one walk over the bins otherwise), the state gathered in its order, and the
+        declared density sum (dens: sum m W, or the continuity rate) over it."""
+        half = 0.5 * self.skin
+        if self.x_ref is None or self.skin == 0.0 or K.max_move2(S.x, self.x_ref) >= half * half:
+            self._rebuild(S)
+            if self.skin == 0.0:  # the density was summed on the walk
+                return
+        self.xs, vs, self.ms, self.fl = K.gather_walk(self.order, S.x, S.vv, S.m, S.is_fluid)
+        self.dens = np.zeros(S.n)
+        if self.dcode:
+            K.pair_density(self.offs, self.pt, self.xs, vs, self.ms, self.fl, self.periodic, self.hi - self.lo,
+                           self.cut, self.kcode, self.sigma, S.h, S.walls_in, self.dcode, self.dens)
+        self.dens = self.unsort(self.dens)
+
+    def _rebuild(self, S):
+        """Bin the particles (the chapter's counting sort, bins of the listed cutoff), gather
+        the state in bin order and list the pairs within cut + skin (with no skin, summing the
+        density on the way)."""
+        listed = self.cut + self.skin
+        b = Bins(S.x, listed, self.lo, self.hi, self.periodic)
         self.order = o = b.order
         self.xs, vs, self.ms, self.fl = K.gather_walk(o, S.x, S.vv, S.m, S.is_fluid)
         self.offs = np.empty(S.n + 1, np.int64)
         length = self.hi - self.lo
+        dcode = self.dcode if self.skin == 0.0 else 0
         while True:
             self.dens = np.zeros(S.n)
             n, nw = K.build_pairs(self.xs, vs, self.ms, self.fl, b.start, b.shape, self.periodic, length,
-                                  self.cut, self.kcode, self.sigma, S.h, S.wall_wall, S.walls_in, self.dcode,
+                                  listed, self.kcode, self.sigma, S.h, S.wall_wall, S.walls_in, dcode,
                                   self.dens, self.offs, self.pt, self.wlist)
             if n >= 0:
                 break
             self._alloc(2 * len(self.pt))  # a compressed state: more pairs than the lattice's
         self.npairs, self.nwall = n, nw
         self.dens = self.unsort(self.dens)
+        self.x_ref, self.rebuilds = S.x.copy(), self.rebuilds + 1
 
     def unsort(self, vs):
         return K.put(self.order, vs)
@@ -100,7 +133,8 @@ class FastPairs:
         nw = S.n - S.nf
         sw, sp, rr, sv = np.zeros(nw), np.zeros(nw), np.zeros((nw, 2)), np.zeros((nw, 2))
         K.dummy_sums(self.offs, self.pt, self.wlist[: self.nwall], self.xs, self.fl, self.order, S.nf,
-                     self.periodic, self.hi - self.lo, self.kcode, self.sigma, S.h, S.p, S.rho, S.v, sw, sp, rr, sv)
+                     self.periodic, self.hi - self.lo, self.kcode, self.sigma, S.h, self.cut, S.p, S.rho, S.v,
+                     sw, sp, rr, sv)
         return sw, sp, rr, sv
 
     def active(self) -> bool:

@@ -1,9 +1,10 @@
 """Compiled SPH pair loops (numba): the fast path of reference.sph.
 
-One step: the particles are binned by the chapter's counting sort (section 10.2.5,
-reference.neighbors.Bins: bin side >= the kernel support); `build_pairs` walks each bin and
-the forward half of its 3 x 3 neighbourhood once, sums the declared density on the way and
-keeps the partner t of every pair (s, t), s < t, closer than the support (CSR rows `offs`,
+The pair list: the particles are binned by the chapter's counting sort (section 10.2.5,
+reference.neighbors.Bins: bin side >= the listed cutoff); `build_pairs` walks each bin and
+the forward half of its 3 x 3 neighbourhood once and keeps the partner t of every pair
+(s, t), s < t, closer than the support plus a skin (without a skin it sums the declared
+density on the way; with one, `pair_density` does each step) (CSR rows `offs`,
 int32: 4 bytes a pair, so the list of 1e5 pairs stays in the core's cache); the wall and
 force loops run over that list and recompute x_s - x_t, W and dW/dr from the positions, each
 term's arithmetic the same as its numpy statement in reference/sph/terms.py (equal to
@@ -27,7 +28,7 @@ P_SYMMETRIC, P_CHAPTER, P_ADAMI = 1, 2, 3
 V_MORRIS, V_LAPLACIAN, V_ARTIFICIAL = 1, 2, 3
 # slots of the parameter vector of `forces`
 PRM = ("h", "c0", "alpha", "nu", "rho0", "lap_code", "lap_scale", "lap_H", "eps", "tn", "w_dx",
-       "D", "r0", "p1", "p2", "pb", "sigma")
+       "D", "r0", "p1", "p2", "pb", "sigma", "cut")
 SLOT = {k: i for i, k in enumerate(PRM)}
 
 
@@ -152,7 +153,8 @@ def _axis(c, a, n, periodic):
 def _forward(c0, c1, shape, periodic, start, blo, bhi):
     """The bin (c0, c1) and the forward half of its 3 x 3 neighbourhood, (0,1), (1,-1), (1,0),
     (1,1): every pair of adjacent bins once. Fills the particle ranges [blo, bhi) of those
-    bins (the bin itself first); returns their count."""
+    bins (the bin itself first); returns their count. Empty bins are left out (an empty bin
+    shares its start with the next one: a test on the starts alone once dropped that one)."""
     m = 0
     for k in range(5):
         a = 0 if k < 2 else 1
@@ -162,10 +164,7 @@ def _forward(c0, c1, shape, periodic, start, blo, bhi):
         if d0 < 0 or d1 < 0:
             continue
         lin = d0 * shape[1] + d1
-        dup = False
-        for q in range(m):
-            dup = dup or blo[q] == start[lin]
-        if not dup or start[lin] == start[lin + 1]:
+        if k == 0 or start[lin] < start[lin + 1]:  # the bin itself stays first (q == 0: t > s)
             blo[m], bhi[m] = start[lin], start[lin + 1]
             m += 1
     return m
@@ -244,13 +243,55 @@ def build_pairs(xs, vs, ms, fl, start, shape, periodic, length, rcut, kcode, sig
 
 
 @njit(cache=True, error_model="numpy")
-def dummy_sums(offs, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigma, h, p, rho, v, sw, sp, rr, sv):
+def max_move2(x, x_ref):
+    """max_i |x_i - x_ref,i|^2 (x (N, 2)): the displacement since the pair list was built."""
+    out = 0.0
+    for i in range(x.shape[0]):
+        d0, d1 = x[i, 0] - x_ref[i, 0], x[i, 1] - x_ref[i, 1]
+        out = max(out, d0 * d0 + d1 * d1)
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def pair_density(offs, pt, xs, vs, ms, fl, periodic, length, rcut, kcode, sigma, h, walls_in, dcode, dens):
+    """The density sums of build_pairs (dcode 1: sum_t m_t W_st, eq. 10.10; 2: the continuity
+    rate) over a kept pair list, whose pairs farther apart than rcut (the list's skin) are
+    skipped; same order of summation as build_pairs. xs, vs (N, 2), ms, fl (N,) in bin order."""
+    cut2, inv_h = rcut * rcut, 1.0 / h
+    cw, cd = sigma / (h * h), sigma / (h * h * h)
+    per0, per1, L0, L1 = periodic[0], periodic[1], length[0], length[1]
+    for s in range(offs.shape[0] - 1):
+        x0, x1, fs = xs[s, 0], xs[s, 1], fl[s]
+        acc = 0.0
+        for k in range(offs[s], offs[s + 1]):
+            t = pt[k]
+            if not (walls_in or (fs and fl[t])):
+                continue
+            d0, d1 = _image(x0 - xs[t, 0], per0, L0), _image(x1 - xs[t, 1], per1, L1)
+            r2 = d0 * d0 + d1 * d1
+            if r2 >= cut2:
+                continue
+            r = np.sqrt(r2)
+            if dcode == 1:
+                W = cw * _f(kcode, r * inv_h)
+                acc += ms[t] * W
+                dens[t] += ms[s] * W
+            elif r > 0:
+                proj = cd * _df(kcode, r * inv_h) / r * ((vs[s, 0] - vs[t, 0]) * d0 + (vs[s, 1] - vs[t, 1]) * d1)
+                acc += ms[t] * proj
+                dens[t] += ms[s] * proj
+        dens[s] += acc
+
+
+@njit(cache=True, error_model="numpy")
+def dummy_sums(offs, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigma, h, rcut, p, rho, v, sw, sp, rr,
+               sv):
     """Per wall particle w, over its fluid partners f (the fluid-wall pairs wlist): sw += W,
     sp += p_f W, rr += rho_f (x_w - x_f) W, sv += v_f W (Adami, Hu & Adams 2012, eqs. 22-28).
     xs, fl in bin order; p, rho (N,), v (N, 2) in particle order; sw, sp (Nw,), rr, sv (Nw, 2)
     indexed by wall (particle index - nf: the walls follow the fluid). The row s of pair k is
-    found by bisection in offs."""
-    cw = sigma / (h * h)
+    found by bisection in offs; pairs farther apart than rcut (the list's skin) are skipped."""
+    cw, cut2 = sigma / (h * h), rcut * rcut
     for q in range(wlist.shape[0]):
         k = wlist[q]
         s = np.searchsorted(offs, k, side="right") - 1
@@ -258,6 +299,8 @@ def dummy_sums(offs, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigm
         w, f = (t, s) if fl[s] else (s, t)
         r0 = _image(xs[w, 0] - xs[f, 0], periodic[0], length[0])
         r1 = _image(xs[w, 1] - xs[f, 1], periodic[1], length[1])
+        if r0 * r0 + r1 * r1 >= cut2:
+            continue
         W = cw * _f(kcode, np.sqrt(r0 * r0 + r1 * r1) / h)
         w, f = order[w] - nf, order[f]
         sw[w] += W
@@ -331,7 +374,8 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     Adams 2013). Pairs of two walls are skipped; pairs with a wall take part in the SPH sums
     only if walls_in, and feel the wall force (wcode) when not. qs = p / rho^2 and Rs (the
     artificial stress R) per particle; all arrays in bin order; the geometry of each pair
-    (x_s - x_t, W, dW/dr) is recomputed from xs."""
+    (x_s - x_t, W, dW/dr) is recomputed from xs; pairs beyond prm["cut"] (the skin of a kept
+    list) are skipped."""
     volume = pcode == P_CHAPTER or pcode == P_ADAMI or transport
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
 
@@ -339,7 +383,7 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, a, at):
         h, c0, alpha, nu, rho0 = prm[0], prm[1], prm[2], prm[3], prm[4]
         lcode, lscale, lH, tn, w_dx = int(prm[5]), prm[6], prm[7], prm[9], prm[10]
-        sigma = prm[16]
+        sigma, cut2 = prm[16], prm[17] * prm[17]
         inv_h, cw, cd = 1.0 / h, sigma / (h * h), sigma / (h * h * h)
         L0, L1 = length[0], length[1]
         for s in range(offs.shape[0] - 1):
@@ -352,6 +396,8 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
                     continue
                 d0, d1 = _image(xs[s, 0] - xs[t, 0], per0, L0), _image(xs[s, 1] - xs[t, 1], per1, L1)
                 r2 = d0 * d0 + d1 * d1
+                if r2 >= cut2:  # in the list's skin
+                    continue
                 if not (walls_in or (fs and ft)):
                     if wcode:
                         _wall_force(s, t, d0, d1, r2, fl, prm, a)
