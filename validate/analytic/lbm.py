@@ -103,6 +103,29 @@ def viscous_decay(scene, t):
     return u0[None] * np.exp(-lat.nu * k2 * np.asarray(t, float))[:, None, None, None]
 
 
+def startup_series(eta, t, F, nu, H, terms=200):
+    """Start-up of plane Poiseuille flow from rest under a body force F switched on at t = 0,
+    walls at eta = 0 and H: u = F/(2 nu) eta (H - eta) - sum_n 4 F H^2 / (nu pi^3 (2n+1)^3)
+    sin((2n+1) pi eta / H) exp(-(2n+1)^2 pi^2 nu t / H^2) (Morris, Fox & Zhu 1997, J. Comput.
+    Phys. 136:214, eq. 21; any consistent units)."""
+    eta = np.asarray(eta, float)
+    u = F / (2 * nu) * eta * (H - eta)
+    for n in range(terms):
+        k = 2 * n + 1
+        u = u - 4 * F * H**2 / (nu * np.pi**3 * k**3) * np.sin(k * np.pi * eta / H) \
+            * np.exp(-k * k * np.pi**2 * nu * t / H**2)
+    return u
+
+
+@SOLUTIONS.register("lbm_poiseuille_startup", needs={"effects.force": PRESENT})
+def lbm_poiseuille_startup(scene, t):
+    """u_x(y) (ny,) of the body-force channel started from rest, at time t (steps): the series of
+    startup_series with H = ny, walls half-way (eta = y + 1/2), rho = 1."""
+    lat = lattice(scene)
+    eta = np.arange(lat.ny) + 0.5
+    return startup_series(eta, float(np.asarray(t, float).ravel()[-1]), lat.force[0], lat.nu, lat.ny)
+
+
 @VALUES.register("poiseuille_slip")
 def poiseuille_slip(scene) -> float:
     """u_s / max_y u_ref, u_s = F (16 Lambda - 3) / (24 nu): the relative wall slip of the LBM

@@ -89,6 +89,13 @@ def peak_force_error(traj, scene) -> float:
     return abs(peak_force(traj, scene) - f) / f
 
 
+@observable("hertz_error", method=M)
+def hertz_error(traj, scene) -> float:
+    """max(|t_c / t_c,Hertz - 1|, |F_max / F_max,Hertz - 1|): one number for an elastic Hertz impact
+    (the norm of the cross-method cost pages)."""
+    return max(contact_time_error(traj, scene), peak_force_error(traj, scene))
+
+
 @observable("peak_overlap", method=M)
 def peak_overlap(traj, scene) -> float:
     """Largest overlap of the impact, m."""

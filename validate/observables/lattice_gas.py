@@ -244,6 +244,34 @@ def poiseuille_profile_error(traj, scene) -> float:
     return float(np.sqrt(np.mean((p["u"][s] - ref[s]) ** 2)) / np.abs(ref[s]).max())
 
 
+def no_slip_profile(p, nu):
+    """The steady Navier-Stokes profile nu u'' = -a(y) with the measured force a and viscosity nu,
+    u = 0 on the walls half-way between the wall rows and the first fluid rows: (R,) on the
+    fluid rows. The R rows tile the gap, one cell of height dy each, with a constant on each
+    cell, so u is piecewise quadratic and this is exact: W'' = a, W = W' = 0 at the lower wall,
+    u = (W(top) (y - y_lo) / (y_hi - y_lo) - W(y)) / nu."""
+    dy, a = p["dy"], np.asarray(p["acc"], float)
+    slope = np.concatenate([[0.0], np.cumsum(a) * dy])                   # W' at the cell edges
+    edge = np.concatenate([[0.0], np.cumsum(slope[:-1] * dy + a * dy * dy / 2)])  # W at the edges
+    centre = edge[:-1] + slope[:-1] * dy / 2 + a * dy * dy / 8            # W at the rows
+    y_lo = p["y"][0] - dy / 2
+    gap = len(a) * dy
+    return (edge[-1] * (p["y"] - y_lo) / gap - centre) / nu
+
+
+@observable("poiseuille_rms_error", method="lattice_gas")
+def poiseuille_rms_error(traj, scene) -> float:
+    """RMS over every fluid row of (u - u_ref) / max u_ref, u_ref the no-slip steady profile
+    (no_slip_profile) with the Boltzmann viscosity: the norm the cross-method cost pages use for
+    every method (unlike poiseuille_profile_error, no wall rows are left out and no offset or
+    slope is fitted, so the walls' slip and Knudsen layers count)."""
+    from ..analytic.lattice_gas import lga_viscosity
+
+    p = profile(traj, scene)
+    ref = no_slip_profile(p, lga_viscosity(scene))
+    return float(np.sqrt(np.mean((p["u"] - ref) ** 2)) / np.abs(ref).max())
+
+
 def couette_fit(p):
     """Quadratic fit u = A + B y + C y^2 on the interior rows: (B, C)."""
     s = _fit_rows(p, SKIP)

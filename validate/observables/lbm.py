@@ -57,6 +57,23 @@ def profile_curvature_error(traj, scene) -> float:
     return float(np.ptp(_profile(traj) - ref) / np.abs(ref).max())
 
 
+RMS_PROFILE = {"analytic.solution": ("poiseuille", "couette", "lbm_poiseuille_startup")}
+
+
+@observable("profile_rms_error", method="lbm", needs=RMS_PROFILE)
+def profile_rms_error(traj, scene) -> float:
+    """RMS over y of (u_x - u_ref) / max_y |u_ref| at the last sample (u_x averaged along x):
+    u_ref the steady profile (poiseuille, couette) or the start-up series at the last sample's
+    time (lbm_poiseuille_startup). The norm the cross-method cost pages use for every method."""
+    s = _matching(traj, scene)
+    name = scene.analytic["solution"]
+    if name not in RMS_PROFILE["analytic.solution"]:
+        raise SceneError(scene.path, "analytic.solution", "profile_rms_error needs a channel profile",
+                         RMS_PROFILE["analytic.solution"])
+    ref = SOLUTIONS.get_fn(name)(s, traj.t[-1:])
+    return float(np.sqrt(np.mean((_profile(traj) - ref) ** 2)) / np.abs(ref).max())
+
+
 @observable("decay_error", method="lbm")
 def decay_error(traj, scene) -> float:
     """Relative L2 error of u against the analytic viscous decay at the last sample."""

@@ -47,6 +47,15 @@ def profile_error_final(traj, scene) -> float:
     return float(np.abs(traj.v[-1, :, 0] - ref[0, :, 0]).max() / _scale(scene))
 
 
+@observable("profile_rms_error", method=M, needs={"analytic.solution": PRESENT})
+def profile_rms_error(traj, scene) -> float:
+    """RMS over the fluid particles of (v_x - v_x,ref(y, t)) / max |v_x,ref| at the last sample
+    (channel flows; the particles sit in rows, so this is the RMS over the profile): the norm the
+    cross-method cost pages use for every method."""
+    ref = _solution(scene)(scene, traj.t[-1:], y=traj.x[-1:, :, 1])[0, :, 0]
+    return float(np.sqrt(np.mean((traj.v[-1, :, 0] - ref) ** 2)) / np.abs(ref).max())
+
+
 @observable("centreline_ratio", method=M)
 def centreline_ratio(traj, scene) -> float:
     """v_x at the last sample, mean over the particles nearest mid-channel, over F L^2/(8 nu)."""
