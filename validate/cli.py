@@ -58,6 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", help="output folder (default reports/)")
     sp.add_argument("--case", action="append", help="only these case ids (repeatable)")
     sp.add_argument("--store", help="results store folder (default reports/runs)")
+    from .cost.command import add_parser as cost_parser
+    cost_parser(sub)
     return p
 
 
@@ -270,12 +272,19 @@ def cmd_report(args) -> int:
     return build(out=args.out, quick=args.quick, only=args.case, store=_store(args))
 
 
+def cmd_cost(args) -> int:
+    from .cost.command import run
+
+    return run(args, _store(args), _emit)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
                 "workprecision": cmd_workprecision, "stability": cmd_stability,
-                "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report}[args.command](args)
+                "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
+                "cost": cmd_cost}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2

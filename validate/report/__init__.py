@@ -111,8 +111,13 @@ def build(out=None, quick=False, only=None, store: Store | None = None) -> int:
     bar.close()
     bench = [] if only else _benchmarks(quick, tty, bar)
     all_rows += [dict(b, kind="bench") for b in bench]
+    from . import cost as cost_pages
+    cost_rows = [] if only else cost_pages.measure(quick, store)
+    all_rows += cost_rows
     run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = environment()
+    if cost_rows:
+        cost_pages.write(out, cost_rows, store, env, quick)
     if bench:
         _bench_page(out, bench, env, quick)
     for cid, scene in scenes.items():

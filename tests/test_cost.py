@@ -1,0 +1,212 @@
+"""`partival cost` and the cost pages: fits, floors, ranking and extrapolation on constructed rows
+(no timed assertions), the results store, the cross-method norms, and one real tiny problem end
+to end through the command line."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from validate import cost
+from validate.cli import main
+from validate.cost import Problem, Route, catalog  # noqa: F401  (the catalogue registers itself)
+from validate.cost.fit import fit, improving
+from validate.cost.measure import route_key, route_scene
+from validate.cost.rank import current, stored, table
+from validate.results import Store
+
+CONTRACT = {"problem", "route", "method", "engine", "parameter", "value", "error", "wall_s", "memory_bytes",
+            "reached", "extrapolated"}
+
+
+def pts(route, values, errors, walls, mems=None, key="k"):
+    mems = mems or [1e6] * len(values)
+    return [dict(kind="cost", problem="toy", route=route, status="measured", value=v, error=e, wall_s=w,
+                 memory_bytes=m, memory_kind="traced", route_key=key) for v, e, w, m in zip(values, errors, walls, mems)]
+
+
+TOY = Problem("toy", "toy problem", norm="relative error", description="constructed rows", routes=(
+    Route("fast", "a second-order route", "lbm", case="lbm.poiseuille", parameter="geometry.dx",
+          values=(0.5, 0.25, 0.125), p_theory=1.5),
+    Route("slow", "a route that saturates", "sph", case="sph.poiseuille", parameter="geometry.dx",
+          values=(1.0, 0.5, 0.25)),
+    Route("noisy", "a statistical route", "lattice_gas", case="lattice_gas.poiseuille_fhp1",
+          parameter="time.steps", values=(1000, 4000, 16000), kind="statistical", p_theory=2.0),
+    Route("absent", "cannot exist", "mpm", na="no such case"),
+))
+
+
+def toy_rows():
+    # fast: error = 0.1 h^2 / 0.25, time = 1e-3 h^-3 -> time ~ error^-1.5 exactly
+    h = np.array([0.5, 0.25, 0.125])
+    fast = pts("fast", h.tolist(), (0.4 * h**2).tolist(), (1e-3 * h**-3).tolist(), (1e3 * h**-1).tolist())
+    slow = pts("slow", [1.0, 0.5, 0.25], [0.05, 0.02, 0.019], [1.0, 8.0, 64.0])
+    x = np.array([1000, 4000, 16000])
+    noisy = pts("noisy", x.tolist(), np.sqrt(0.03**2 + 4.0 / x).tolist(), (1e-4 * x).tolist())
+    return fast + slow + noisy
+
+
+def test_power_law_gives_the_exponent_and_extrapolates_from_the_finest_point():
+    f = fit(toy_rows()[:3])
+    assert not f.saturated and f.floor is None
+    assert f.p == pytest.approx(1.5, abs=1e-12) and f.m == pytest.approx(0.5, abs=1e-12)
+    t = {r["route"]: r for r in table(TOY, toy_rows(), 1e-4, budget=1e12)}
+    r = t["fast"]
+    assert r["status"] == "extrapolated" and r["extrapolated"] and not r["reached"]
+    e_f, t_f = 0.4 * 0.125**2, 1e-3 * 0.125**-3
+    assert r["wall_s"] == pytest.approx(t_f * (e_f / 1e-4) ** 1.5, rel=1e-9)
+    assert r["value"] == pytest.approx(math.sqrt(1e-4 / 0.4), rel=1e-9)   # h for the tolerance
+    assert r["error"] == 1e-4 and r["from_value"] == 0.125
+
+
+def test_the_cheapest_measured_point_at_or_below_the_tolerance_answers():
+    t = {r["route"]: r for r in table(TOY, toy_rows(), 0.03, budget=1e12)}
+    assert t["fast"]["status"] == "reached" and t["fast"]["value"] == 0.25   # not the finest
+    assert t["slow"]["value"] == 0.5 and t["slow"]["reached"] and not t["slow"]["extrapolated"]
+
+
+def test_a_saturated_route_is_not_reachable_below_its_floor():
+    f = fit(pts("slow", [1.0, 0.5, 0.25], [0.05, 0.02, 0.019], [1.0, 8.0, 64.0]))
+    assert f.saturated and f.floor == 0.019 and f.improving == [0, 1]
+    r = {r["route"]: r for r in table(TOY, toy_rows(), 1e-2, budget=1e12)}["slow"]
+    assert r["status"] == "not reachable" and r["floor"] == 0.019 and r["rank"] is None
+    assert "saturated" in r["reason"]
+
+
+def test_statistical_floor_and_noise_are_fitted():
+    f = fit(toy_rows()[6:], kind="statistical")
+    assert f.floor == pytest.approx(0.03, rel=1e-9) and f.b == pytest.approx(4.0, rel=1e-9)
+    assert f.p == pytest.approx(2.0, rel=1e-6)        # the noise part: time ~ noise^-2
+    t = {r["route"]: r for r in table(TOY, toy_rows(), 0.031, budget=1e12)}
+    r = t["noisy"]
+    assert r["status"] == "extrapolated" and r["value"] == pytest.approx(4.0 / (0.031**2 - 0.03**2), rel=1e-9)
+    below = {r["route"]: r for r in table(TOY, toy_rows(), 0.029, budget=1e12)}["noisy"]
+    assert below["status"] == "not reachable" and "floor" in below["reason"]
+
+
+def test_ranking_order_rank_numbers_and_the_contract():
+    t = table(TOY, toy_rows(), 0.03, budget=1e12)
+    assert [r["route"] for r in t][:2] == ["fast", "slow"]
+    ranks = [r["rank"] for r in t if r["rank"]]
+    assert ranks == list(range(1, len(ranks) + 1)) and len(ranks) >= 2
+    assert t[-1]["route"] == "absent" and t[-1]["status"] == "n/a" and t[-1]["reason"] == "no such case"
+    for r in t:
+        assert CONTRACT <= set(r)
+        json.dumps(r, allow_nan=False)
+
+
+def test_predicted_memory_above_the_budget_is_not_reachable():
+    r = {r["route"]: r for r in table(TOY, toy_rows(), 1e-6, budget=1e5)}["fast"]
+    assert r["status"] == "not reachable" and r["extrapolated"] and "budget" in r["reason"]
+
+
+def test_improving_needs_a_fifth_off_every_coarser_point():
+    assert improving([1.0, 0.5, 0.45, 0.3]) == [0, 1, 3]
+    assert fit(pts("x", [1, 2], [0.1, 0.1], [1.0, 2.0])).p is None
+
+
+def test_store_keeps_the_latest_point_and_drops_changed_routes(tmp_path):
+    store = Store(tmp_path)
+    problem = cost.get("hertz")
+    route = problem.route("dem.reference")
+    key = route_key(route)
+    store.record([dict(r, problem="hertz", route=route.name) for r in pts("x", [1e-6], [0.5], [1.0], key=key)], "cost")
+    store.record([dict(r, problem="hertz", route=route.name) for r in pts("x", [1e-6], [0.25], [1.0], key=key)], "cost")
+    store.record([dict(r, problem="hertz", route=route.name) for r in pts("x", [2e-6], [0.3], [1.0], key="old")], "cost")
+    rows = stored(store, problem)
+    assert sorted(r["error"] for r in rows) == [0.25, 0.3]
+    assert [r["error"] for r in current(problem, rows)] == [0.25]
+
+
+def test_every_route_of_the_catalogue_builds_and_vets_its_points():
+    from validate.runner import vet_all
+    for problem in cost.problems().values():
+        assert len({r.name for r in problem.routes}) == len(problem.routes)
+        for route in problem.routes:
+            if route.na:
+                continue
+            for quick in (False, True):
+                r = route.mode(quick)
+                base = route_scene(r)
+                assert not base.expect and base.workprecision["quantity"] == r.quantity
+                vet_all(base.override(r.point_sets(v)) for v in r.plan(quick))
+
+
+def test_a_route_with_a_bad_override_names_the_key():
+    from reference.schema import SceneError
+    bad = Route("bad", "bad", "lbm", case="lbm.poiseuille", sets={"geometry.nope": 1}, parameter="geometry.dx",
+                values=(0.5,), quantity="profile_rms_error")
+    with pytest.raises(SceneError, match="geometry.nope"):
+        route_scene(bad)
+
+
+def test_lbm_rms_error_is_the_bgk_wall_slip():
+    """BGK's steady error is a uniform slip (16 Lambda - 3)/(3 H^2): its RMS is |slip|."""
+    from validate.analytic.lbm import poiseuille_slip
+    from validate.observables import observe
+    from validate.runner import simulate
+    r = Route("x", "x", "lbm", case="lbm.poiseuille", parameter="geometry.dx", values=(0.125,),
+              sets={"effects.collision.tau": 0.8, "time.steady_tol": 0.0, "time.t_viscous": 3.0},
+              quantity="profile_rms_error")
+    s = route_scene(r).override({"geometry.dx": 0.125})
+    assert observe("profile_rms_error", simulate(s, "reference"), s) == pytest.approx(abs(poiseuille_slip(s)),
+                                                                                      rel=1e-6)
+
+
+def test_lga_no_slip_profile_is_the_parabola_for_a_uniform_force():
+    from validate.observables.lattice_gas import no_slip_profile
+    dy, a, nu = 0.866, 5e-4, 0.68
+    y = np.arange(1, 31) * dy
+    u = no_slip_profile(dict(dy=dy, acc=np.full(30, a), y=y), nu)
+    assert np.abs(u - a / (2 * nu) * (y - y[0] + dy / 2) * (y[-1] + dy / 2 - y)).max() < 1e-15
+
+
+def test_startup_series_tends_to_the_parabola_and_starts_at_rest():
+    from validate.analytic.lbm import startup_series
+    eta = np.linspace(0.5, 15.5, 16)
+    assert np.abs(startup_series(eta, 0.0, 1e-5, 0.1, 16)).max() < 2e-4 * 1e-5 * 16**2 / (8 * 0.1)
+    steady = 1e-5 / 0.2 * eta * (16 - eta)
+    assert np.abs(startup_series(eta, 1e5, 1e-5, 0.1, 16) - steady).max() < 1e-15
+
+
+TINY = Problem("tiny", "a tiny LBM problem", norm="RMS profile error", description="test", routes=(
+    Route("lbm.bgk", "BGK", "lbm", case="lbm.poiseuille", parameter="geometry.dx", values=(0.25, 0.125),
+          sets={"effects.collision.tau": 0.8, "time.steady_tol": 0.0, "time.t_viscous": 1.5},
+          quantity="profile_rms_error", p_theory=1.5),
+    Route("lbm.trt", "TRT", "lbm", case="lbm.poiseuille", parameter="geometry.dx", values=(0.25, 0.125),
+          sets={"effects.collision.model": "trt", "effects.collision.tau": 0.8, "time.steady_tol": 0.0,
+                "time.t_viscous": 1.5}, quantity="profile_rms_error", p_theory=0.0),
+    Route("mpm", "no channel", "mpm", na="no channel case"),
+))
+
+
+def test_partival_cost_end_to_end(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(cost.PROBLEMS, "tiny", TINY)
+    argv = ["cost", "tiny", "--tol", "1e-2", "--json", "--store", str(tmp_path)]
+    assert main(argv) == 0
+    rows = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [r["route"] for r in rows][-1] == "mpm" and rows[-1]["status"] == "n/a"
+    by = {r["route"]: r for r in rows}
+    assert CONTRACT <= set(by["lbm.bgk"])
+    # BGK at H = 4: slip (16 * 0.09 - 3)/(3 * 16) = 3.3 % > 1 %; at H = 8 0.8 %: reached, measured
+    assert by["lbm.bgk"]["reached"] and by["lbm.bgk"]["value"] == 0.125 and not by["lbm.bgk"]["extrapolated"]
+    assert by["lbm.trt"]["value"] == 0.25 and by["lbm.trt"]["error"] < 1e-5   # TRT: exact walls
+    assert by["lbm.trt"]["rank"] == 1 or by["lbm.trt"]["wall_s"] >= by["lbm.bgk"]["wall_s"]
+    assert all(p["memory_kind"] == "traced" and p["memory_bytes"] > 0 for p in by["lbm.bgk"]["points"])
+    files = sorted(tmp_path.glob("*.jsonl"))
+    # answered from the store: nothing is measured again
+    assert main(["cost", "tiny", "--tol", "1e-4", "--json", "--store", str(tmp_path), "--no-run"]) == 0
+    again = {json.loads(x)["route"]: json.loads(x) for x in capsys.readouterr().out.splitlines()}
+    assert sorted(tmp_path.glob("*.jsonl")) == files
+    assert again["lbm.bgk"]["extrapolated"] and again["lbm.bgk"]["points"] == by["lbm.bgk"]["points"]
+    assert main(["cost", "tiny", "--tol", "1e-4", "--store", str(tmp_path)]) == 0   # nothing missing
+    assert sorted(tmp_path.glob("*.jsonl")) == files
+    assert "extrapolated" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, what", [(["cost", "nope"], "unknown problem"),
+                                        (["cost", "hertz", "--tol", "0"], "--tol"),
+                                        (["cost", "hertz", "--route", "nope"], "no route")])
+def test_bad_input_exits_2(argv, what, capsys, tmp_path):
+    assert main(argv + ["--store", str(tmp_path)]) == 2
+    assert what in capsys.readouterr().err
