@@ -145,7 +145,7 @@ CANTILEVER = register(Problem(
               theory=ROWS_P + "Critical damping of the lowest bending mode relaxes in ~ 1/w_1 ~ L^2/H ~ Ny "
               "(lattice units, dt fixed by w_max) times ln(1/tolerance); sites ~ Ny^2: work ~ Ny^3, p = 3/2."),
         Route("beam.lammps", "lattice, LAMMPS bonds + CG minimisation", "beam", engine="lammps",
-              case="beam.cantilever", parameter="geometry.rows", values=(4, 8, 16), quick=(4,), repeats=1,
+              case="beam.cantilever", parameter="geometry.rows", values=(4, 8, 16), quick=(), repeats=1,
               quantity="continuum_error", **CONTINUUM, p_theory=2.0,
               theory=ROWS_P + "CG needs ~ sqrt(condition) ~ (L/a)^2 ~ Ny^2 iterations of ~ Ny^2 work each: "
               "work ~ Ny^4, p = 2; at these sizes the child process and LAMMPS start-up (about 2 s) "
@@ -195,7 +195,7 @@ HERTZ = register(Problem(
               parameter="time.dt", values=HERTZ_DT, quick=(HERTZ_DT[0], HERTZ_DT[3]),
               quantity="hertz_error", p_theory=0.5, theory=HERTZ_P),
         Route("dem.lammps", "LAMMPS granular (hertz)", "dem", engine="lammps", case="dem.hertz_glass",
-              parameter="time.dt", values=HERTZ_DT, quick=(HERTZ_DT[0],), repeats=1,
+              parameter="time.dt", values=HERTZ_DT, quick=(), repeats=1,
               quantity="hertz_error", p_theory=0.5,
               theory=HERTZ_P + " At 100-2000 steps the child process and LAMMPS start-up (about 2 s) "
               "dominate: the measured p is near 0."),
@@ -220,7 +220,7 @@ DAM_BREAK = register(Problem(
               quantity="front_deviation", p_theory=3.0, theory=DAM_P),
         Route("sph.lammps", "LAMMPS sph/taitwater (the same particles)", "sph", engine="lammps",
               case="sph.dam_break", parameter="geometry.dx", values=(0.1, 1 / 15, 0.05, 0.04),
-              quick=(0.1,), repeats=1, quantity="front_deviation", p_theory=3.0, theory=DAM_P),
+              quick=(), repeats=1, quantity="front_deviation", p_theory=3.0, theory=DAM_P),
         Route("sph.pysph", "PySPH (the same particles)", "sph", engine="pysph", case="sph.dam_break",
               parameter="geometry.dx", values=(0.1, 1 / 15), repeats=1, quantity="front_deviation",
               p_theory=3.0, theory=DAM_P),

@@ -5,6 +5,15 @@ from . import TOLERANCES
 from .rank import table
 
 SAME_FLOW = ("lbm.bgk.startup", "lbm.trt.startup")  # the start-up at t nu/H^2 = 0.225, as the SPH case
+# why each method fails where it does in each scan (measured on these scenes: docs/cost.md)
+WHY = {"Mach number": ("the flow speed passes the lattice speed c = 1 (Ma = sqrt 3), which the nine "
+                       "D2Q9 velocities cannot carry; the parallel channel has no density gradient, so "
+                       "below it the Mach number does not enter either method's error", ""),
+       "Reynolds number": ("at a fixed Mach number and grid a low Reynolds number means a large viscosity: "
+                           "nu dt/dx^2 = (tau - 1/2)/3 = 2.3 at Re 0.25, the start-up is over in 10 steps, "
+                           "and LBM's time step is tied to its grid",
+                           "the viscosity no longer damps the particles' noise: they leave their rows, with "
+                           "transverse velocities of 12 % of u_max at Re 250")}
 
 
 def _best(t, names):
@@ -64,13 +73,13 @@ def _robustness(probes) -> str:
         sph_fails = [x for x in both if not sph[x] and any(p[x] for p in lbm)]
         if not both:
             continue
+        why_lbm, why_sph = WHY.get(xlabel, ("", ""))
         if lbm_fails:
             out.append(f"LBM is less robust at {xlabel} {', '.join(f'{x:g}' for x in lbm_fails)} (SPH usable, "
-                       "neither LBM collision is: at a fixed Mach number and grid the viscosity forces tau far "
-                       "above 1)")
+                       f"neither LBM collision is{': ' + why_lbm if why_lbm else ''})")
         if sph_fails:
             out.append(f"SPH is less robust at {xlabel} {', '.join(f'{x:g}' for x in sph_fails)} (LBM usable, "
-                       "SPH not: its particle noise is no longer damped by the viscosity)")
+                       f"SPH not{': ' + why_sph if why_sph else ''})")
         if not lbm_fails and not sph_fails:
             out.append(f"over the {xlabel} probes both are usable wherever either is")
     if not out:
