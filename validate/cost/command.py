@@ -7,6 +7,7 @@ suite's simulate path; the new points are stored (kind = cost). One line per rou
 from __future__ import annotations
 
 import math
+import sys
 
 from reference.schema import SceneError
 
@@ -44,6 +45,14 @@ def _human(r):
     return line
 
 
+def _progress(row, seconds):
+    """One line on stderr per measured point (stdout is the answer)."""
+    what = (f"error {row['error']:.3g}, {row['wall_s']:.3g} s a run" if row["status"] == "measured"
+            else row.get("message", row["status"]))
+    print(f"[cost] {row['route']} {row['parameter']} = {row['value']:.4g}: {what} ({seconds:.1f} s with the "
+          "warm-up and the judge)", file=sys.stderr, flush=True)
+
+
 def run(args, store, emit) -> int:
     from . import get
     from .rank import collect, table
@@ -53,7 +62,7 @@ def run(args, store, emit) -> int:
     for name in args.route or ():
         problem.route(name)
     rows, new = collect(problem, store, quick=args.quick, fresh=args.fresh, measure=not args.no_run,
-                        routes=args.route)
+                        routes=args.route, progress=_progress)
     if any(r["status"] != "n/a" for r in new):  # n/a rows alone are not a measurement
         store.record(new, "cost")
     out = [r for r in table(problem, rows, args.tol) if not args.route or r["route"] in args.route]

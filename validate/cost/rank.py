@@ -89,7 +89,8 @@ def _row(problem, route, tol, rows, budget):
         base["errors"] = [dict(value=r["value"], message=r["message"]) for r in errors]
     if not pts:
         why = ("not measured: too slow for the report; `partival cost "
-               f"{problem.name} --route {route.name}` measures it") if route.heavy else "not measured"
+               f"{problem.name} --route {route.name}` measures it") if route.heavy else \
+            "not measured (not in the short mode: the full mode measures it)" if route.quick == () else "not measured"
         return dict(base, status="error" if errors else "not measured",
                     reason=errors[0]["message"] if errors else why)
     return dict(base, **answer(f, tol, budget))
