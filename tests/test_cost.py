@@ -210,3 +210,39 @@ def test_partival_cost_end_to_end(tmp_path, capsys, monkeypatch):
 def test_bad_input_exits_2(argv, what, capsys, tmp_path):
     assert main(argv + ["--store", str(tmp_path)]) == 2
     assert what in capsys.readouterr().err
+
+
+def scan(xlabel, route, x, stable, metric=0.01):
+    return dict(kind="cost_scan", problem="poiseuille", scan=f"{xlabel} scan", xlabel=xlabel, route=route, x=x,
+                stable=stable, metric=metric if stable else 0.5, diverged=None, threshold=0.1,
+                criterion="profile_rms_error")
+
+
+def test_the_claims_verdict_follows_the_probes():
+    from validate.cost.verdict import verdict
+    scans = [scan("Reynolds number", "lbm.trt", 0.25, False), scan("Reynolds number", "lbm.trt", 250.0, True),
+             scan("Reynolds number", "sph.reference", 0.25, True), scan("Reynolds number", "sph.reference", 250.0, False),
+             scan("Mach number", "lbm.trt", 1.0, True), scan("Mach number", "sph.reference", 1.0, True)]
+    problem = cost.get("poiseuille")
+    v = verdict(problem, toy_rows(), scans, [])
+    assert "Less robust: holds in part" in v["verdict"]
+    assert "LBM is less robust at Reynolds number 0.25" in v["verdict"]
+    assert "SPH is less robust at Reynolds number 250" in v["verdict"]
+    assert "over the Mach number probes both are usable" in v["verdict"]
+    only_lbm_fails = [s for s in scans if not (s["route"] == "sph.reference" and s["x"] == 250.0)]
+    assert "Less robust: holds on this channel" in verdict(problem, [], only_lbm_fails, [])["verdict"]
+    assert [c["sph"] for c in v["cost"]] == ["not reachable"] * 3   # the constructed rows have no SPH route
+
+
+def test_cost_pages_from_constructed_rows(tmp_path, monkeypatch):
+    from validate.report import cost as pages
+    from validate.report.env import environment
+    monkeypatch.setattr(cost, "PROBLEMS", {"toy": TOY})
+    monkeypatch.setattr(pages.cost, "problems", lambda: {"toy": TOY})
+    rows = [dict(r, problem="toy") for r in toy_rows()]
+    index = pages.write(tmp_path, rows, Store(tmp_path / "runs"), environment(), quick=True)
+    page = (tmp_path / "cost" / "toy.html").read_text()
+    assert "toy.html" in index.read_text() and (tmp_path / "cost" / "toy.png").stat().st_size > 1000
+    assert "not reachable" in page and "0.019" in page          # the saturated route and its floor
+    assert "extrapolated" in page and "no such case" in page    # the n/a route's reason
+    assert (tmp_path / "tables" / "cost-toy.csv").read_text().startswith("tolerance,cheapest")
