@@ -10,8 +10,8 @@ logic is tested on constructed rows. Points are taken coarse to fine (the route'
   that still improved on the ones before (at least two, else p is undefined).
 - Statistical routes (a number of steps or samples x): error^2 = A + B / x, fitted by least
   squares; the floor is sqrt(A) (the systematic error that no amount of averaging removes), p
-  the slope of log(time) against log(sqrt(error^2 - A)), the noise part, over the points where
-  the noise still dominates (error^2 > 2 A).
+  2 x the slope of log(time) against log(x) (the model's noise part falls as x^-1/2), undefined
+  when averaging did not pay (B <= 0).
 
 For a tolerance: a measured point at or below it answers (the cheapest such, not extrapolated);
 else a saturated route, or a tolerance at or below a statistical floor, is not reachable; else
@@ -79,11 +79,12 @@ def fit(points, kind="deterministic", values=()) -> RouteFit:
         f.improving = improving(e)
         f.saturated = bool(len(pts) >= 2 and e[-1] >= IMPROVES * e[:-1].min())
         f.floor = float(e.min()) if f.saturated else None
+    if kind == "statistical":
+        _statistical_exponents(f, pts)
+        return f
     use = [pts[i] for i in f.improving]
     if len(use) >= 2:
-        # a statistical route's exponent is that of its noise part, sqrt(error^2 - floor^2)
-        err = [math.sqrt(p["error"] ** 2 - max(f.a or 0.0, 0.0)) if kind == "statistical" else p["error"]
-               for p in use]
+        err = [p["error"] for p in use]
         t = _slope(err, [p["wall_s"] for p in use])
         f.p = None if t is None else -t
         mem = [p.get("memory_bytes") for p in use]
@@ -93,6 +94,21 @@ def fit(points, kind="deterministic", values=()) -> RouteFit:
         if all(isinstance(p["value"], (int, float)) and p["value"] > 0 for p in use):
             f.s = _slope(err, [p["value"] for p in use])
     return f
+
+
+def _statistical_exponents(f, pts):
+    """The noise part falls as x^-1/2 by the model, so time ~ x^bt gives p = 2 bt (bt, and the
+    memory's and the parameter's exponents, fitted over every point); undefined when averaging
+    did not pay (no noise term)."""
+    if f.b is None or f.b <= 0:
+        return
+    x = [float(p["value"]) for p in pts]
+    bt = _slope(x, [p["wall_s"] for p in pts])
+    f.p = None if bt is None else 2 * bt
+    mem = [p.get("memory_bytes") for p in pts]
+    bm = _slope(x, mem) if all(mem) else None
+    f.m = None if bm is None else 2 * bm
+    f.s = -2.0
 
 
 def _statistical(f, pts, e):
@@ -106,7 +122,7 @@ def _statistical(f, pts, e):
         f.saturated, f.floor = len(pts) >= 2, float(e.min())
         f.improving = improving(e) if len(pts) >= 2 and e[-1] < IMPROVES * e[:-1].min() else []
         return
-    f.floor = math.sqrt(max(f.a, 0.0))
+    f.floor = math.sqrt(f.a) if f.a > 0 else None  # a <= 0: no floor resolved by these points
     f.saturated = bool(f.a > 0)
     f.improving = [i for i in range(len(pts)) if e[i] ** 2 > 2 * max(f.a, 0.0)]
 

@@ -155,8 +155,8 @@ def _protocol(loads, rows, problem):
             "peak resident set, sampled during the timed runs ('child_rss': the whole process, interpreter and "
             "libraries included, so not comparable with 'traced' at small sizes). The machine is shared: "
             f"{load} while these points ran. Exponents are least-squares slopes of log time against log error "
-            "over the points that still improved by 20 % on the coarser ones (for a statistical route, against "
-            "the noise part sqrt(error^2 - floor^2))."
+            "over the points that still improved by 20 % on the coarser ones (for a statistical route, fitted "
+            "as error^2 = floor^2 + B/x, p = 2 x the exponent of time in x)."
             + (f" Taken from the results store (measured by <code>partival cost</code>): "
                f"{html.escape(', '.join(stored))}." if stored else "") + "</p>")
 
