@@ -1,6 +1,8 @@
 """The cost pages' figures: every route's error against wall time and against memory, one figure."""
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -81,7 +83,7 @@ def scan_figure(scans, path, title):
         ax.set_yscale("log")
         ax.set_xlabel(rows[0]["xlabel"] + "  (o usable, x not; top row: diverged)")
         ax.set_ylabel(rows[0]["criterion"])
-        ax.set_title(name, fontsize=9)
+        ax.set_title(textwrap.fill(name, 70), fontsize=8)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(title, fontsize=11)
