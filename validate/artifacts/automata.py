@@ -11,6 +11,7 @@ from reference import automata as A
 from reference.automata.engine import LutEngine
 from ..report.figures import save_png
 from . import artifact
+from ..runner import trajectory
 
 
 def _plt():
@@ -90,7 +91,7 @@ def circuit_figure(scene, out: Path, name):
 def soup_figure(scene, out: Path, name):
     sc = scene.override({"geometry.nx": min(scene.geometry["nx"], 256),
                          "geometry.ny": min(scene.geometry["ny"], 256)})
-    tr = A.simulate(sc)
+    tr = trajectory(sc)
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 6.4))
     ax.imshow(tr.fields["cells"] != 0, cmap="Greys", interpolation="nearest")

@@ -12,18 +12,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from reference import md  # noqa: E402
 from ..analytic import md as ref  # noqa: E402
 from ..observables import md as obs  # noqa: E402
 from ..report.figures import save_png  # noqa: E402
 from . import artifact  # noqa: E402
+from ..runner import trajectory  # noqa: E402
 
 
 def _lammps(scene):
-    """The LAMMPS run of the scene, or None (not installed / n/a)."""
+    """The LAMMPS run of the scene (the checks' own when the report keeps it), or None (not
+    installed / n/a)."""
     from ..adapters import get
-    adapter = get("lammps")
-    return adapter.run(scene) if adapter.supports(scene) is None else None
+    return trajectory(scene, "lammps") if get("lammps").supports(scene) is None else None
 
 
 def energy_history(scene, out):
@@ -33,7 +33,7 @@ def energy_history(scene, out):
     last = None
     for k, h in enumerate((2 * dt, dt, dt / 2)):
         s = scene.override({"time.dt": h, "time.sample_every": max(1, int(round(scene.time["sample_every"] * dt / h)))})
-        tr = md.simulate(s)
+        tr = trajectory(s)
         n = tr.x.shape[1]
         ax.plot(tr.t, (tr.energy - tr.energy[0]) / n, f"C{k}-", lw=0.8, label=f"dt = {h:g} tau")
         last = tr
@@ -49,7 +49,7 @@ def energy_history(scene, out):
 
 def divergence(scene, out):
     """log10 max_i |x_i - x_i,LAMMPS| against t: round-off, then exponential growth (chaos)."""
-    a, b = md.simulate(scene), _lammps(scene)
+    a, b = trajectory(scene), _lammps(scene)
     if b is None:
         return []
     d = obs._deviation(a, b)
@@ -73,7 +73,7 @@ def divergence(scene, out):
 def rdf_both(scene, out):
     """g(r) of the reference (histogram of its positions) and of LAMMPS (compute rdf), and
     the mean squared displacement of both."""
-    a, b = md.simulate(scene), _lammps(scene)
+    a, b = trajectory(scene), _lammps(scene)
     fig, (g_ax, m_ax) = plt.subplots(1, 2, figsize=(10, 4))
     runs = [("reference", a)] + ([("LAMMPS (compute rdf)", b)] if b is not None else [])
     for (label, tr), style in zip(runs, ("C0-", "C3--")):
@@ -106,7 +106,7 @@ def nist_eos(scene, out):
         rho = s.geometry["density"]
         if any(p[0] == rho for p in pts):
             continue
-        tr = md.simulate(s)
+        tr = trajectory(s)
         w = obs.window(tr, s)
         u = obs.block_mean(tr.fields["potential"][w] / tr.x.shape[1])
         p = obs.block_mean(tr.fields["pressure"][w])

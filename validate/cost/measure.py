@@ -149,7 +149,7 @@ def traced_run(scene, engine):
     uncached(engine)
     tracemalloc.start()
     try:
-        traj = simulate(scene, engine)
+        traj = simulate(scene, engine, fresh=True)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -164,7 +164,7 @@ def timed_run(scene, engine):
     watch.start()
     try:
         t0 = time.perf_counter()
-        traj = simulate(scene, engine)
+        traj = simulate(scene, engine, fresh=True)
         wall = time.perf_counter() - t0
     finally:
         child = watch.stop()
