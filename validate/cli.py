@@ -82,6 +82,8 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--np", type=_positive, default=1, help="MPI ranks of the LAMMPS runs")
     sp.add_argument("--no-cache", action="store_true", help="neither reuse nor keep results in the store's cache")
     parallel(sp, cache_default=True)
+    from .cost.command import add_parser as cost_parser
+    cost_parser(sub)
     return p
 
 
@@ -369,13 +371,19 @@ def cmd_engines(args) -> int:
     return 0
 
 
+def cmd_cost(args) -> int:
+    from .cost.command import run
+
+    return run(args, _store(args), _emit)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
                 "workprecision": cmd_workprecision, "stability": cmd_stability,
                 "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
-                "engines": cmd_engines}[args.command](args)
+                "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2

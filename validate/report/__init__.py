@@ -117,8 +117,13 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
         kind = session.kind
         hits = (session.cache.hits, session.cache.ran) if session.cache else None
     all_rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
+    from . import cost as cost_pages  # timed alone too, after the parallel phase
+    cost_rows = [] if only else cost_pages.measure(quick, store)
+    all_rows += cost_rows
     run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = dict(environment(), executor=kind)
+    if cost_rows:
+        cost_pages.write(out, cost_rows, store, env, quick)
     if bench:
         _bench_page(out, bench, env, quick)
     for cid, scene in scenes.items():
