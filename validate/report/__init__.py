@@ -129,7 +129,7 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
     for cid, scene in scenes.items():
         rows = [r for r in all_rows if r.get("case") == cid]
         _case_page(out, scene, rows, store, run_id, env, quick, done[cid]["artifacts"])
-    _index(out, ids, all_rows, scenes, store, run_id, env, quick)
+    _index(out, ids, all_rows, scenes, store, run_id, env, quick, bool(cost_rows))
     failed = [r for r in all_rows if r.get("status", "pass") in ("fail", "error") or r.get("passed") is False]
     if failed:
         print("failing: " + ", ".join(sorted({f"{r.get('case') or r.get('name')} ({r['kind']})" for r in failed})),
@@ -252,7 +252,7 @@ def _bench_page(out, bench, env, quick):
             "compare engines measured side by side. Not timed tests.</p>",
             f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))}</p>"]
     for b in bench:
-        body.append(f"<h2>{html.escape(b['title'])}</h2>")
+        body.append(f"<h2 id='{html.escape(b['name'])}'>{html.escape(b['title'])}</h2>")
         if _source(b):
             body.append(f"<p class='note'>{html.escape(_source(b))}</p>")
         if b.get("error"):
@@ -421,8 +421,16 @@ def _csv(out, name, df):
     atomic_write(out / "tables" / f"{name}.csv", df.to_csv(index=False))
 
 
-def _index(out, ids, rows, scenes, store, run_id, env, quick):
-    engines = sorted({r["engine"] for r in rows if r["kind"] == "run" and r.get("engine")})
+def _cost_problems():
+    from ..cost import problems
+    return problems()
+
+
+def _index(out, ids, rows, scenes, store, run_id, env, quick, with_cost=False):
+    from reference import effects as fx
+    from . import summary
+    # an engine column that holds only n/a (a peer not installed) says nothing: the case pages give the reason
+    engines = sorted({r["engine"] for r in rows if r["kind"] == "run" and r.get("engine") and r["status"] != "n/a"})
     head = "<tr><th>case</th><th>method</th>" + "".join(f"<th>{e}</th>" for e in engines) + \
         "<th>observed order</th><th>stability</th><th>change since previous run</th><th>result from</th></tr>"
     lines = [head]
@@ -457,11 +465,14 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick):
                                     "run now" if not any(r["reused"] for r in src) else "partly the store")
         cells.append(f"<td class='note'>{html.escape(where)}</td>")
         lines.append("<tr>" + "".join(cells) + "</tr>")
+    links = summary.cost_links(_cost_problems()) if with_cost else {}
+    cost = " <a href='cost/index.html'>What accuracy costs, across methods</a>." if with_cost else ""
     body = (f"<h1>partival validation report</h1><p>Each case runs in every engine it names; checks "
             f"compare against analytic solutions, published data or another engine with stated "
-            f"tolerances. Run {run_id}. <a href='benchmarks.html'>Benchmarks</a>.</p>"
+            f"tolerances. Run {run_id}. <a href='benchmarks.html'>Benchmarks</a>.{cost}</p>"
+            + summary.section(fx.METHODS, scenes, rows, links) + "<h2>Every case</h2>"
             f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))} "
             f"Each row says whether it was run now or reused from the results store (its content "
             f"key: the scene, the engine and its version, the code it executes; --force runs all again).</p>"
-            f"<table>{''.join(lines)}</table>")
+            f"<div class='wide'><table>{''.join(lines)}</table></div>")
     atomic_write(out / "index.html", _page("partival validation report", body, env, quick))
