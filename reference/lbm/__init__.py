@@ -28,17 +28,11 @@ import time
 import numpy as np
 
 from .. import effects as fx
-from . import pressure as lbm_pressure
+from . import pressure as lbm_pressure, terms  # noqa: F401 (terms: registers the effect models)
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
-
-# --- the D2Q9 lattice: velocities c_a (9, 2), weights w_a, opposite directions ----------------
-C = np.array([(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)])
-W = np.array([4 / 9] + [1 / 9] * 4 + [1 / 36] * 4)
-OPP = np.array([0, 3, 4, 1, 2, 7, 8, 5, 6])
-CS2 = 1.0 / 3.0
-MAGIC_TRT = 3.0 / 16.0
+from .d2q9 import C, CS2, MAGIC_TRT, OPP, W  # noqa: F401 (the lattice, re-exported)
 
 METHOD = fx.method(
     "lbm", "Lattice Boltzmann D2Q9: BGK and TRT", chapter="10.3.2",
@@ -81,59 +75,6 @@ METHOD = fx.method(
         },
     },
 )
-
-
-# --- effects --------------------------------------------------------------------------------
-
-def _tau(p, where="effects.collision"):
-    return p["tau"]
-
-
-@fx.term("lbm", "collision", "bgk", stage="collide",
-         params={"tau": Field("float", doc="relaxation time tau (lattice units); nu = c_s^2 (tau - 1/2)")})
-def bgk(p, lattice):
-    """BGK single relaxation time, eq. (10.42): Omega = -(f - f^eq)/tau; TRT with w+ = w- = 1/tau,
-    so Lambda = (tau - 1/2)^2."""
-    om = 1.0 / p["tau"]
-    return dict(omega_plus=om, omega_minus=om, nu=CS2 * (p["tau"] - 0.5))
-
-
-@fx.term("lbm", "collision", "trt", stage="collide",
-         params={"tau": Field("float", doc="symmetric relaxation time tau+ (sets nu = c_s^2 (tau+ - 1/2))"),
-                 "magic": positive("Lambda = (tau+ - 1/2)(tau- - 1/2); 3/16 puts bounce-back walls "
-                                   "exactly half-way", MAGIC_TRT)})
-def trt(p, lattice):
-    """Two relaxation times (Ginzburg et al. 2008): the even part of f - f^eq relaxes at
-    w+ = 1/tau+, the odd part at w- = 1/tau-, tau- = 1/2 + Lambda/(tau+ - 1/2)."""
-    tp = p["tau"]
-    tm = 0.5 + p["magic"] / (tp - 0.5) if tp != 0.5 else math.inf
-    return dict(omega_plus=1.0 / tp, omega_minus=1.0 / tm, nu=CS2 * (tp - 0.5))
-
-
-@fx.term("lbm", "force", "guo", stage="collide",
-         params={"fx": Field("float", 0.0, "body-force density along x, lattice units"),
-                 "fy": Field("float", 0.0, "body-force density along y, lattice units"),
-                 "reynolds": Field("float", 0.0, "if > 0: fx = 8 nu^2 Re / ny^3, the force that drives "
-                                   "a channel of height ny to u_max = Re nu / ny", low=0.0,
-                                   low_inclusive=True)})
-def guo(p, lattice):
-    """Guo forcing (Guo, Zheng & Shi 2002): u = (sum f c + F/2)/rho; source
-    S_a = (1 - w/2) w_a [3 (c_a - u) + 9 (c_a . u) c_a] . F, split into even and odd parts for TRT."""
-    fxv = p["fx"]
-    if p["reynolds"] > 0:
-        fxv = 8.0 * lattice.nu ** 2 * p["reynolds"] / lattice.ny ** 3
-    return dict(force=np.array([fxv, p["fy"]]))
-
-
-@fx.term("lbm", "walls", "bounce_back", stage="boundary",
-         params={"sides": Field("str", "channel", "walls at y = -1/2 and ny - 1/2 (channel), or on all "
-                                "four sides (cavity)", ("channel", "cavity")),
-                 "top_velocity": Field("float", 0.0, "x-velocity of the top wall (lid), lattice units"),
-                 "bottom_velocity": Field("float", 0.0, "x-velocity of the bottom wall, lattice units")})
-def bounce_back(p, lattice):
-    """Half-way bounce-back (Ladd 1994): a population that would cross a wall returns to its node
-    reversed, f_abar(x, t+1) = f_a*(x, t) - 2 w_a rho (c_a . u_w)/c_s^2 for a wall moving at u_w."""
-    return dict(walls_x=p["sides"] == "cavity", u_top=p["top_velocity"], u_bottom=p["bottom_velocity"])
 
 
 class Lattice:

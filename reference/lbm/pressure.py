@@ -28,10 +28,7 @@ import numpy as np
 from .. import effects as fx
 from ..schema import Field, positive
 
-CS2 = 1.0 / 3.0
-# the D2Q9 lattice of reference.lbm (repeated: reference.lbm imports this module)
-C = np.array([(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)], float)
-W = np.array([4 / 9] + [1 / 9] * 4 + [1 / 36] * 4)
+from .d2q9 import C, CS2, W
 
 
 @fx.term("lbm", "pressure", "zou_he", stage="boundary",
