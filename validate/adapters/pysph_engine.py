@@ -53,6 +53,10 @@ def _supports(scene):
     extra = set(e) - {"eos", "density", "pressure", "viscosity", "gravity", "walls"}
     if extra:
         return f"no PySPH WCSPH equivalent of effects {sorted(extra)}"
+    if "density" in e and e["density"].model not in ("summation", "continuity"):
+        return f"no PySPH WCSPH equivalent of density {e['density'].model!r} (LAMMPS fix sph's half-step scheme)"
+    if "walls" in e and e["walls"].model == "repulsive":
+        return "repulsive walls (Monaghan 1994) take no part in the SPH sums; PySPH's solids do"
     return None
 
 
@@ -131,11 +135,11 @@ def _run_in_child(d):
 
     grab()
     solver.add_post_step_callback(post_step)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     solver.solve(show_progress=False)
-    run_s = time.perf_counter() - t1
+    run_s, run_cpu_s = time.perf_counter() - t1, time.process_time() - c1
     return dict(t=np.array(ts), x=np.array(xs), v=np.array(vs), rho=np.array(rhos), p=np.array(ps),
-                steps=count["n"], setup_s=setup_s, run_s=run_s)
+                steps=count["n"], setup_s=setup_s, run_s=run_s, run_cpu_s=run_cpu_s)
 
 
 def run_pysph(scene, timeout=1800):

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from scipy.spatial import cKDTree
+
 from reference.sph.smoothing import KERNELS
-from reference.sph.pairs import pairs
 from reference.schema import SceneError
 from ..analytic import SOLUTIONS
 from ..analytic import sph as an
@@ -127,6 +128,16 @@ def velocity_field_error(traj, scene) -> float:
     return float((err[1:] / amp[1:]).max())
 
 
+@observable("trajectory_difference", method=M, pair=True)
+def trajectory_difference(traj, other, scene) -> float:
+    """max_t,i |x_i(t) - x_i,other(t)| / dx: this run against the `against` engine's run of the
+    same scene, sample by sample (fluid particles in the same order)."""
+    if other.x.shape != traj.x.shape:
+        raise Unmeasurable(f"the other run sampled {other.x.shape[0]} states of {other.x.shape[1]} "
+                           f"particles, this one {traj.x.shape[0]} of {traj.x.shape[1]}")
+    return float(np.max(np.abs(traj.x - other.x)) / _dx(traj, scene))
+
+
 @observable("max_mach", method=M)
 def max_mach(traj, scene) -> float:
     """max over samples and particles of |v| / c0: the stability criterion of an at-rest lattice."""
@@ -137,7 +148,6 @@ def max_mach(traj, scene) -> float:
 @observable("min_spacing", method=M)
 def min_spacing(traj, scene) -> float:
     """min over samples of the nearest-neighbour distance / dx (clumping: tensile instability)."""
-    from scipy.spatial import cKDTree
     g = scene.geometry
     box = np.array([g["width"], g["height"]]) if g["kind"] == "periodic" else None
     out = np.inf
@@ -146,6 +156,17 @@ def min_spacing(traj, scene) -> float:
         d, _ = cKDTree(xx, boxsize=box).query(xx, k=2)
         out = min(out, d[:, 1].min())
     return float(out / _dx(traj, scene))
+
+
+@observable("wall_gap", method=M)
+def wall_gap(traj, scene) -> float:
+    """min over samples and fluid particles of the distance to the tank's walls (x = 0,
+    x = width, y = 0) over dx: the fluid starts dx/2 from them; <= 0 means it leaked out."""
+    g = scene.geometry
+    if g["kind"] != "tank":
+        raise Unmeasurable(f"wall_gap is the tank's measure (geometry.kind = {g['kind']!r})")
+    x, y = traj.x[..., 0], traj.x[..., 1]
+    return float(min(x.min(), (g["width"] - x).min(), y.min()) / _dx(traj, scene))
 
 
 @observable("momentum_drift", method=M)
@@ -162,6 +183,19 @@ def momentum_drift(traj, scene) -> float:
 def _dx(traj, scene):
     """The particle spacing of the run (a convergence study passes the base scene, not the swept one)."""
     return traj.meta.get("dx", scene.geometry["dx"])
+
+
+def pairs(x, r_cut, box):
+    """Pairs i < j closer than r_cut in the periodic box (x (N, 2), box (2,) lengths), by
+    scipy's cKDTree: the judges' own search, not the engine's binned one. Returns i, j,
+    dx = x_i - x_j (minimum image) (P, 2), r (P,)."""
+    xw = np.mod(x, box)
+    xw = np.where(xw >= box, 0.0, xw)  # mod can round up to the box length
+    ij = cKDTree(xw, boxsize=box).query_pairs(r_cut * (1 - 1e-12), output_type="ndarray")
+    i, j = ij[:, 0], ij[:, 1]
+    dx = x[i] - x[j]
+    dx -= box * np.round(dx / box)
+    return i, j, dx, np.sqrt((dx * dx).sum(1))
 
 
 def _interp_setup(traj, scene):
