@@ -19,6 +19,7 @@ from reference.lbm.stability import velocity_limit
 from reference.schema import SceneError
 from ..needs import PRESENT
 from . import SOLUTIONS, VALUES
+from .sph import poiseuille_series
 
 DATA = Path(__file__).resolve().parents[2] / "cases" / "data"
 
@@ -107,14 +108,9 @@ def startup_series(eta, t, F, nu, H, terms=200):
     """Start-up of plane Poiseuille flow from rest under a body force F switched on at t = 0,
     walls at eta = 0 and H: u = F/(2 nu) eta (H - eta) - sum_n 4 F H^2 / (nu pi^3 (2n+1)^3)
     sin((2n+1) pi eta / H) exp(-(2n+1)^2 pi^2 nu t / H^2) (Morris, Fox & Zhu 1997, J. Comput.
-    Phys. 136:214, eq. 21; any consistent units)."""
-    eta = np.asarray(eta, float)
-    u = F / (2 * nu) * eta * (H - eta)
-    for n in range(terms):
-        k = 2 * n + 1
-        u = u - 4 * F * H**2 / (nu * np.pi**3 * k**3) * np.sin(k * np.pi * eta / H) \
-            * np.exp(-k * k * np.pi**2 * nu * t / H**2)
-    return u
+    Phys. 136:214, eq. 21; any consistent units). The series is the SPH judge's
+    (validate.analytic.sph.poiseuille_series), here in lattice units."""
+    return poiseuille_series(eta, t, F, nu, H, terms)
 
 
 @SOLUTIONS.register("lbm_poiseuille_startup", needs={"effects.force": PRESENT})
