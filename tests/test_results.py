@@ -30,3 +30,19 @@ def test_atomic_write_leaves_nothing_half_written(tmp_path, monkeypatch):
         atomic_write(target, "new and longer")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.txt"]
+
+
+def test_run_ids_sort_in_the_order_runs_were_recorded_across_a_second_boundary(tmp_path, monkeypatch):
+    """The run id is one reading of the clock: a run recorded just after a second boundary sorts
+    after one recorded just before it (the cost pages take the latest point by this order)."""
+    import time as _time
+
+    from validate import results
+    s = 1_800_000_000
+    ticks = iter([s * 10**9 + 999_999_990, (s + 1) * 10**9 + 5, (s + 1) * 10**9 + 5])
+    monkeypatch.setattr(results.time, "time_ns", lambda: next(ticks))
+    store = Store(tmp_path)
+    ids = [store.record([dict(kind="run", case="c", n=i)], "test") for i in range(3)]
+    assert ids == sorted(ids) and len(set(ids)) == 3, ids  # the third reading repeats the second: bumped
+    assert ids[0].startswith(_time.strftime("%Y-%m-%dT%H%M%S", _time.gmtime(s)))
+    assert sorted(p.stem for p in tmp_path.glob("*.jsonl")) == ids

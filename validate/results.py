@@ -40,6 +40,16 @@ def _status(row):
     return "pass" if row.get("passed") else "fail"
 
 
+_last_ns = 0
+
+
+def _clock_ns() -> int:
+    """Wall-clock nanoseconds, strictly increasing within this process (run ids order the runs)."""
+    global _last_ns
+    _last_ns = max(time.time_ns(), _last_ns + 1)
+    return _last_ns
+
+
 class Store:
     def __init__(self, root: Path | str | None = None):
         self.root = Path(root or os.environ.get("PARTIVAL_STORE") or DEFAULT)
@@ -69,9 +79,11 @@ class Store:
 
     def record(self, rows: list[dict], command: str) -> str:
         """Store a run's rows (each with a `kind`); returns the run id."""
-        started = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime())
-        # sortable: UTC second, then nanoseconds within it, then the process
-        run_id = f"{started.replace(':', '')}.{time.time_ns() % 10**9:09d}-{os.getpid()}"
+        ns = _clock_ns()
+        started = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(ns // 10**9))
+        # sortable: UTC second, then nanoseconds within it (one reading of the clock: two readings
+        # straddling a second put a later run before an earlier one), then the process
+        run_id = f"{started.replace(':', '')}.{ns % 10**9:09d}-{os.getpid()}"
         lines = [json.dumps(dict(r, run_id=run_id, started=started, command=command), default=float)
                  for r in rows]
         path = self.root / f"{run_id}.jsonl"
