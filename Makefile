@@ -16,8 +16,9 @@ $(STAMP): pyproject.toml | $(VENV)/bin/python
 
 install: $(STAMP)
 
+# the suite on every core (pytest-xdist); the model-coverage check joins the workers' sets
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q -n auto
 
 JOBS ?= $(shell nproc 2>/dev/null || echo 1)
 

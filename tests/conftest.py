@@ -1,5 +1,7 @@
+import json
 import os
 import tempfile
+from pathlib import Path
 
 # Tests never write into the repository's results store.
 os.environ.setdefault("PARTIVAL_STORE", tempfile.mkdtemp(prefix="partival-store-"))
@@ -7,12 +9,15 @@ os.environ.setdefault("PARTIVAL_STORE", tempfile.mkdtemp(prefix="partival-store-
 # --- model coverage (in the spirit of LAMMPS's unittest/force-styles/check_tests.py) ----------
 # Every registered effect model must be BUILT by the suite: by a case (tests/test_cases.py runs
 # them all) or by a test. The full run records each (method, effect, model) that
-# reference.effects.build_terms constructs and fails when a registered one never was.
+# reference.effects.build_terms constructs and fails when a registered one never was. Under
+# pytest-xdist (`make test` runs `-n auto`) each worker leaves its set in a folder that the workers
+# inherit from the controller through the environment, and the controller joins them.
 import pytest  # noqa: E402
 
 from reference import effects as _fx  # noqa: E402
 
 BUILT: set = set()
+_COVERAGE = os.environ.setdefault("PARTIVAL_COVERAGE_DIR", tempfile.mkdtemp(prefix="partival-coverage-"))
 _build = _fx.build_terms
 
 
@@ -31,11 +36,18 @@ def _full_run(session) -> bool:
 
 
 def pytest_sessionfinish(session, exitstatus):
+    worker = getattr(session.config, "workerinput", None)
+    if worker is not None:  # an xdist worker: hand what it built to the controller
+        Path(_COVERAGE, f"{worker['workerid']}.json").write_text(json.dumps(sorted(BUILT)))
+        return
     if exitstatus != 0 or not _full_run(session):
         return
+    built = set(BUILT)
+    for f in Path(_COVERAGE).glob("*.json"):
+        built |= {tuple(x) for x in json.loads(f.read_text())}
     _fx.load_all()
     registered = {(m, e, model) for (m, e), models in _fx.TERMS.items() for model in models}
-    missing = sorted(registered - BUILT)
+    missing = sorted(registered - built)
     if missing:
         session.config.pluginmanager.get_plugin("terminalreporter").write_line(
             "model coverage: these registered models are built by no case and no test: "
