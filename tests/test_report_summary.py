@@ -50,8 +50,12 @@ def test_summary_counts_cases_shows_headlines_orders_margins_and_drops_n_a_colum
         _run("mass_spring.damped", "reference", "fail", [_check("trajectory_error", 0.5, 1e-3, False)]),
         dict(kind="bench", name="beam_workprecision", columns=["ratio_x"], rows=[{"ratio_x": 1.5}]),
     ]
-    html = summary.section(fx.METHODS, scenes, rows, {"mass_spring": [("cost/x.html", "X")]})
-    assert "2/3" in html and "failing: <a href='cases/mass_spring.damped.html'>" in html
+    rows.append(dict(kind="run", case="mass_spring.broken", engine=None, status="error", checks=[], metrics={},
+                     wall_s=0.0, error="bad input", bad_input=True))  # a case that did not load: no scene
+    ids = ids + ["mass_spring.broken"]
+    html = summary.section(fx.METHODS, ids, scenes, rows, {"mass_spring": [("cost/x.html", "X")]})
+    assert "2/4" in html and "failing: <a href='cases/mass_spring.damped.html'>" in html
+    assert "mass_spring.broken (did not load)" in html
     assert f"{head}</a>: 0.00032 &le; 0.001 &#10003;" in html
     assert "2.01 (1/1 &#10003;)" in html and "0.990&times; theory (1/1 &#10003;)" in html
     assert "<a href='cost/x.html'>cost: X</a>" in html

@@ -470,7 +470,7 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick, with_cost=False):
     body = (f"<h1>partival validation report</h1><p>Each case runs in every engine it names; checks "
             f"compare against analytic solutions, published data or another engine with stated "
             f"tolerances. Run {run_id}. <a href='benchmarks.html'>Benchmarks</a>.{cost}</p>"
-            + summary.section(fx.METHODS, scenes, rows, links) + "<h2>Every case</h2>"
+            + summary.section(fx.METHODS, ids, scenes, rows, links) + "<h2>Every case</h2>"
             f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))} "
             f"Each row says whether it was run now or reused from the results store (its content "
             f"key: the scene, the engine and its version, the code it executes; --force runs all again).</p>"

@@ -127,22 +127,25 @@ def _bench_ratios(bench) -> list[str]:
     return out
 
 
-def section(methods, scenes, rows, cost_links) -> str:
-    """The summary table. methods: MethodSpec by name; scenes: case id -> Scene; rows: all the
-    report's rows; cost_links: method -> [(href, title)] of the cost pages that route through it."""
+def section(methods, ids, scenes, rows, cost_links) -> str:
+    """The summary table. methods: MethodSpec by name; ids: every case id of the report; scenes:
+    case id -> Scene (a case that failed to load has none: it counts as failing under the method
+    its id names); rows: all the report's rows; cost_links: method -> [(href, title)] of the cost
+    pages that route through it."""
     lines = ["<tr><th>method</th><th>cases passing</th><th>headline checks</th>"
              "<th>observed orders</th><th>stability (measured / theory)</th><th>benchmarks</th></tr>"]
     benches = [r for r in rows if r["kind"] == "bench"]
     for spec in sorted(methods.values(), key=chapter_key):
-        ids = [cid for cid, s in scenes.items() if s.method == spec.name]
-        if not ids:
+        own = [cid for cid in ids if (scenes[cid].method if cid in scenes else cid.split(".")[0]) == spec.name]
+        if not own:
             continue
-        mine = [r for r in rows if r.get("case") in ids]
-        verdicts = {cid: _case_passed([r for r in mine if r.get("case") == cid]) for cid in ids}
+        mine = [r for r in rows if r.get("case") in own]
+        verdicts = {cid: _case_passed([r for r in mine if r.get("case") == cid]) for cid in own}
         ran = [v for v in verdicts.values() if v is not None]
         failing = [cid for cid, v in verdicts.items() if v is False]
         cases = (f"{sum(ran)}/{len(ran)}" + ("" if not failing else "<br>failing: " + ", ".join(
-            f"<a href='cases/{c}.html'>{html.escape(c)}</a>" for c in failing)))
+            f"<a href='cases/{c}.html'>{html.escape(c)}</a>" if c in scenes else f"{html.escape(c)} (did not load)"
+            for c in failing)))
         heads = [h for cid, label in HEADLINES.get(spec.name, ()) if (h := headline(cid, label, mine))]
         orders, margins = _studies(mine)
         bl = []
