@@ -1,11 +1,9 @@
 """LBM reference (reference.lbm): conservation to round-off, the fast path against the numpy
 specification, pre-flight limits, divergence, bad input, the effect registry."""
-import math
 
 import numpy as np
 import pytest
 
-from reference import effects as fx
 from reference import lbm
 from reference import scene as sc
 from reference.preflight import enforce
