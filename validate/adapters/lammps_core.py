@@ -108,3 +108,18 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
 def ranks() -> int:
     """MPI ranks requested with `partival run --np N` (1: the library in a child process)."""
     return max(1, int(os.environ.get("PARTIVAL_LAMMPS_NP", "1")))
+
+
+def dump_frames(path, n: int) -> np.ndarray:
+    """The frames of a `dump custom ... id ...` text file with n atoms each, rows sorted by the
+    atom id (the first column): (S, n, columns). Under MPI the ranks write atoms in any order."""
+    lines = open(path).read().splitlines()
+    frames, k = [], 0
+    while k < len(lines):
+        if lines[k].startswith("ITEM: ATOMS"):
+            frames.append(np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2))
+            k += 1 + n
+        else:
+            k += 1
+    a = np.stack(frames)
+    return np.take_along_axis(a, np.argsort(a[..., 0], axis=1)[..., None], axis=1)

@@ -27,7 +27,7 @@ from reference.trajectory import Trajectory
 from ..cases import ROOT
 from ..results import atomic_write
 from .child import EngineError
-from .lammps_core import NAN_GUARD, ranks, run_script
+from .lammps_core import NAN_GUARD, dump_frames, ranks, run_script
 
 OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
 # the effects this translator places; each model declares its own LAMMPS text (`lammps`)
@@ -226,14 +226,5 @@ def _mpi(inp: Path, np_: int, dump: Path, n: int) -> dict:
 def parse_dump(path: Path, n: int) -> dict:
     """A `dump custom ... id xu yu zu vx vy vz fx fy fz omegax omegay omegaz` file, sorted by id
     -> {x, v, f, omega: (S, n, 3)}."""
-    lines = path.read_text().splitlines()
-    frames, k = [], 0
-    while k < len(lines):
-        if lines[k].startswith("ITEM: ATOMS"):
-            frames.append(np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2))
-            k += 1 + n
-        else:
-            k += 1
-    a = np.stack(frames)
-    a = np.take_along_axis(a, np.argsort(a[..., 0], axis=1)[..., None], axis=1)
+    a = dump_frames(path, n)
     return {"x": a[..., 1:4], "v": a[..., 4:7], "f": a[..., 7:10], "omega": a[..., 10:13]}

@@ -34,7 +34,7 @@ from ..cases import ROOT
 from ..results import atomic_write
 from . import effects_outside
 from .child import EngineError, run_isolated
-from .lammps_core import NAN_GUARD, open_lammps, ranks
+from .lammps_core import NAN_GUARD, dump_frames, open_lammps, ranks
 
 OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
 SUPPORTED = {"pair": {"lj_cut", "lj_cut_shifted"}, "tail": {"analytic"}, "thermostat": {"langevin"}}
@@ -226,16 +226,7 @@ def _with_step0(values, samples):
 
 def parse_dump(path: Path, n: int) -> dict:
     """A `dump custom ... id xu yu zu vx vy vz` file, sorted by id -> {x, v: (S, n, 3)}."""
-    lines = path.read_text().splitlines()
-    frames, k = [], 0
-    while k < len(lines):
-        if lines[k].startswith("ITEM: ATOMS"):
-            frames.append(np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2))
-            k += 1 + n
-        else:
-            k += 1
-    a = np.stack(frames)
-    a = np.take_along_axis(a, np.argsort(a[..., 0], axis=1)[..., None], axis=1)
+    a = dump_frames(path, n)
     return {"x": a[..., 1:4], "v": a[..., 4:7]}
 
 
