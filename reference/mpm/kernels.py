@@ -38,6 +38,16 @@ def _axis(X, dx, quad, w, dw, r, a):
     return base
 
 
+@njit(cache=True, inline="always")
+def _node(b, i, j, d, ny, dx, w, dw, r):
+    """Stencil node (i, j) of a particle with base nodes b: its flat grid index, weight w_ip,
+    weight gradient (1/m) and offset x_i - x_p (m) along each axis (zero for the absent y of 1D)."""
+    if d == 2:
+        return ((b[0] + i) * ny + b[1] + j, w[0, i] * w[1, j], dw[0, i] * w[1, j], w[0, i] * dw[1, j],
+                r[0, i] * dx, r[1, j] * dx)
+    return b[0] + i, w[0, i], dw[0, i], 0.0, r[0, i] * dx, 0.0
+
+
 @njit(cache=True)
 def p2g(x, v, m, A, Vs, dx, ny, quad, affine, momentum, force, mg, mom, f):
     """mg (G,), mom (G, d) += sum_p w (m_p v_p + A_p (x_i - x_p)); f (G, d) -= V_p sigma_p grad w
@@ -51,14 +61,7 @@ def p2g(x, v, m, A, Vs, dx, ny, quad, affine, momentum, force, mg, mom, f):
             b[a] = _axis(x[p, a], dx, quad, w, dw, r, a)
         for i in range(K):
             for j in range(K if d == 2 else 1):
-                if d == 2:
-                    node = (b[0] + i) * ny + b[1] + j
-                    wt = w[0, i] * w[1, j]
-                    g0, g1 = dw[0, i] * w[1, j], w[0, i] * dw[1, j]
-                    r0, r1 = r[0, i] * dx, r[1, j] * dx
-                else:
-                    node = b[0] + i
-                    wt, g0, g1, r0, r1 = w[0, i], dw[0, i], 0.0, r[0, i] * dx, 0.0
+                node, wt, g0, g1, r0, r1 = _node(b, i, j, d, ny, dx, w, dw, r)
                 if momentum:
                     mg[node] += wt * m[p]
                 if d == 2 and momentum:
@@ -117,14 +120,7 @@ def g2p(x, v, vg, vn, dx, ny, quad, code, alpha, dt, C, L, want_L):
             L[p] = 0.0
         for i in range(K):
             for j in range(K if d == 2 else 1):
-                if d == 2:
-                    node = (b[0] + i) * ny + b[1] + j
-                    wt = w[0, i] * w[1, j]
-                    g0, g1 = dw[0, i] * w[1, j], w[0, i] * dw[1, j]
-                    r0, r1 = r[0, i] * dx, r[1, j] * dx
-                else:
-                    node = b[0] + i
-                    wt, g0, g1, r0, r1 = w[0, i], dw[0, i], 0.0, r[0, i] * dx, 0.0
+                node, wt, g0, g1, r0, r1 = _node(b, i, j, d, ny, dx, w, dw, r)
                 for c in range(d):
                     vi = vn[node, c]
                     pic[c] += wt * vi
