@@ -106,3 +106,22 @@ def test_throughput_benchmark_quick():
             assert r["identical"] is True
             assert r["fraction_of_ceiling"] > 0 and r["with_counts_per_s"] > 0
             assert r["lattice_MiB"] > 0
+
+
+COMPILED = CONFIGS + [
+    dict(lattice="triangular", model="fhp3", rest=True),
+    dict(lattice="triangular", model="fhp3", rest=True, walls=0.5, force=0.01),
+    dict(lattice="triangular", model="fhp3", rest=True, chirality="alternating", force=0.02),
+]
+
+
+@pytest.mark.parametrize("cfg", COMPILED, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
+def test_compiled_lookup_table_equals_numpy_lookup_table(cfg):
+    """The compiled table engine (reference.lattice_gas.lutkernel) against the numpy one, every
+    model including FHP-III (which the bit-sliced engine lacks), walls, forcing, chirality."""
+    sc = make(nx=128, ny=16, steps=120, **cfg)
+    a = lg.simulate(sc)
+    b = lg.simulate(sc.override({"time.implementation": "lut_compiled"}))
+    assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
+    assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
+    assert np.array_equal(a.fields["row_mx"], b.fields["row_mx"])

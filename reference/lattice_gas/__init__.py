@@ -69,7 +69,9 @@ METHOD = fx.method(
             "warmup": Field("int", 0, "steps before steady-state averaging starts", low=0,
                             low_inclusive=True),
             "ensemble": Field("int", 1, "independent realisations (seeds)", low=0),
-            "implementation": Field("str", "lut", "engine", ("lut", "bitsliced")),
+            "implementation": Field("str", "lut", "engine: the numpy look-up table (the "
+                                    "specification), the same table compiled, or bit-sliced",
+                                    ("lut", "lut_compiled", "bitsliced")),
             "threads": Field("int", 1, "numba threads for 'bitsliced'", low=0),
         },
     },
@@ -109,7 +111,7 @@ class System:
         self.chirality = coll.chirality if coll else "random"
         if self.code == 4 and scene.time["implementation"] == "bitsliced":
             raise SceneError(path, "time.implementation", "the bit-sliced engine implements hpp, fhp1 "
-                             "and fhp2; fhp3 runs on 'lut' (valid: 'lut', 'bitsliced')")
+                             "and fhp2; fhp3 runs on a look-up table (valid: 'lut', 'lut_compiled')")
         walls = by.get("walls")
         self.solid = walls.solid if walls else np.zeros(self.shape, bool)
         self.moving = walls.moving if walls else np.zeros(self.shape, bool)
@@ -195,6 +197,22 @@ class LutEngine:
 
     def state(self):
         return self.cells
+
+
+class CompiledLutEngine(LutEngine):
+    """The look-up-table engine compiled (reference.lattice_gas.lutkernel): the same states."""
+
+    def advance(self, t0, n, counts=None):
+        from . import lutkernel as K
+        s, lat = self.s, self.s.lat
+        acc = counts is not None
+        c = counts if acc else np.zeros((2, lat.nbits, s.shape[0]), np.int64)
+        fd = np.array(s.force_digits or (0,), np.int64)
+        wd = np.array(s.wall_digits or (0,), np.int64)
+        self.cells = K.advance(
+            self.cells, t0, n, self.seed, s.table.reshape(-1), lat.nbits, s.chirality != "alternating",
+            s.counters, s.solid, s.moving, s.bounce, s.force, s.drive, fd, len(s.force_digits), wd,
+            len(s.wall_digits), np.asarray(lat.dx, np.int64), np.asarray(lat.dy, np.int64), acc, c)
 
 
 class BitEngine:
@@ -299,6 +317,7 @@ def simulate(scene) -> Trajectory:
         cells = initial_cells(scene, system, np.random.default_rng([ini["seed"], e]))
         t1 = _time.perf_counter()
         eng = (BitEngine(system, cells, seed, tm["threads"]) if tm["implementation"] == "bitsliced"
+               else CompiledLutEngine(system, cells, seed) if tm["implementation"] == "lut_compiled"
                else LutEngine(system, cells, seed))
         setup_s += _time.perf_counter() - t1
         rows = {k: [] for k in keys}
