@@ -1,7 +1,10 @@
 """Work-precision ("what accuracy costs in time"): error against wall time, every engine.
 
-Per engine, series and point: one warm-up run, then `repeats` timed runs (time.perf_counter);
-median and min of the whole run, and the engine's own setup and stepping times. Every point is
+Per engine, series and point: `repeats` timed runs (time.perf_counter); median and min of the
+whole run, and the engine's own setup and stepping times. Before the first timed run of an engine
+on a case in a process, one warm-up run at the series' first value (the values are listed
+cheapest first: the coarsest grid, the largest step, the shortest run), so that compiling and
+loading code is never timed and a long point does not pay for its own untimed twin. Every point is
 vetted (resources, pre-flight) before the first runs; the timed runs reuse that verdict, so the
 pre-flight's own cost is not in the times. Each point is one task; the report runs them one at
 a time after its parallel phase, so that nothing else of the report runs beside a timed run.
@@ -19,9 +22,15 @@ from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
 
 
-def point(s, engine: str, wp, label: str, x, unsafe: bool = False) -> dict:
-    """One work-precision point (a task): warm-up, `repeats` timed runs, the judge's run."""
-    traj = simulate(s, engine, unsafe, fresh=True)  # warm-up
+_WARM = set()  # (engine, case) warmed up in this process
+
+
+def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) -> dict:
+    """One work-precision point (a task): a warm-up (on `warm`, the cheapest point of the
+    series, once per engine and case in this process), `repeats` timed runs, the judge's run."""
+    if (engine, s.id) not in _WARM:
+        simulate(warm or s, engine, unsafe, fresh=True)
+        _WARM.add((engine, s.id))
     walls, setups, runs = [], [], []
     for _ in range(wp["repeats"]):
         t0 = time.perf_counter()
@@ -60,7 +69,8 @@ def workprecision_plan(scene, engines=None, unsafe: bool = False, key=None):
             for x in wp["values"]:
                 s = base.override({wp["parameter"]: x})
                 rows.append(None)
-                tasks.append(Task(point, (s, engine, spec, series["label"], x, unsafe),
+                warm = base.override({wp["parameter"]: wp["values"][0]})
+                tasks.append(Task(point, (s, engine, spec, series["label"], x, unsafe, warm),
                                   label=f"{scene.id} [{engine}] {series['label']} {x:g}",
                                   key=key("workprecision", s, [engine, *sorted(compared_with(wp))],
                                           spec, engine=engine, series=series["label"], unsafe=unsafe,
