@@ -59,7 +59,7 @@ def triad_bandwidth(threads: int, n: int, repeats: int = 5) -> float:
 
 
 def steps_for(cells: int) -> int:
-    return max(5, int(2e7 / cells))
+    return max(5, int(1e7 / cells))  # about 0.1-0.2 s a call at 50-100 MLUPS
 
 
 def reference_times(size: int, threads: int, variant: str, repeats: int) -> tuple[int, list]:
@@ -87,7 +87,8 @@ def reference_times(size: int, threads: int, variant: str, repeats: int) -> tupl
     if variant == "numba-periodic, unpadded":  # plain (9, n, n) arrays: the 4 KiB aliasing shown
         f, g = f0.copy(), np.empty_like(f0)
         return size * size * n, _times(lambda: k.run_periodic_bgk(f, g, size, size, n, 1 / 0.6), repeats)
-    if variant == "numba-general":
+    if variant == "numba-general":  # about 5 x slower than the periodic kernel: fewer steps
+        n = max(5, n // 4)
         return size * size * n, _times(lambda: k.run_parallel(f, g, size, size, n, 1 / 0.6, 1 / 0.6, 0.0, 0.0,
                                                                 False, False, 0.0, 0.0), repeats)
     return size * size * n, _times(lambda: k.run_periodic_bgk(f, g, size, size, n, 1 / 0.6), repeats)
@@ -155,7 +156,7 @@ def mlups(quick: bool) -> dict:
 
     from validate.adapters.child import EngineError, run_isolated
     sizes = [64, 128] if quick else [256, 1024]
-    repeats = 1 if quick else 4
+    repeats = 1 if quick else 3
     cores = min(2, os.cpu_count() or 1)
     thread_counts = sorted({1, cores})
     rows, notes, roof = [], [], {}
@@ -172,7 +173,8 @@ def mlups(quick: bool) -> dict:
         for t in thread_counts:
             ref, peer = {}, {}
             for _ in range(2):  # two rounds of (reference, lbmpy), pooled
-                for v in ["numba-periodic", "numba-periodic, unpadded", "numba-general"] + (["numpy"] if t == 1 else []):
+                for v in ["numba-periodic", "numba-periodic, unpadded", "numba-general"] + (
+                        ["numpy"] if t == 1 and size == min(sizes) else []):
                     work, times = reference_times(size, t, v, repeats)
                     ref.setdefault(v, [work, []])[1].extend(times)
                 if lbmpy:
@@ -200,7 +202,7 @@ def mlups(quick: bool) -> dict:
     notes.append("numba-periodic: the fused pull-form BGK kernel (tested against the numpy "
                  "specification to round-off) on its padded storage; 'unpadded': the same kernel on plain "
                  "(9, n, n) arrays; numba-general: the engine's collide-stream kernel (walls, force, TRT); "
-                 "numpy: the readable specification (np.roll).")
+                 "numpy: the readable specification (np.roll; at the smaller size only, one thread).")
     notes.append("storage of the numba kernels: planes padded to " + ", ".join(
         f"{n}^2 -> {layout(n, n)[0]} x {layout(n, n)[1]}" for n in sizes) + " (reference.lbm.kernels.layout: "
                  "each of a step's 18 memory streams in its own L1 set; docs/lbm.md)")
