@@ -73,10 +73,11 @@ def _timed_run(lines, steps) -> float:
 @benchmark("dem_throughput", "DEM: particle-steps per second on a settling bed, reference vs LAMMPS serial")
 def throughput(quick: bool) -> dict:
     from ..adapters.lammps_core import available
-    sizes, steps, repeats = ([2000], 100, 1) if quick else ([10_000, 100_000], 400, 3)
+    # (N, steps): about 1e7 particle-steps a run at the larger size, 4e6 at the smaller
+    sizes, repeats = ([(2000, 100)], 1) if quick else ([(10_000, 400), (100_000, 100)], 3)
     rows, notes = [], []
     lam = available()
-    for n in sizes:
+    for n, steps in sizes:
         s = bed_scene(n, steps)
         _time("reference", s.override({"time.t_end": 2e-5, "time.sample_every": 1}), 1)  # compile
         t_ref, t_lmp = [], []

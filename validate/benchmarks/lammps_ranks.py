@@ -16,7 +16,7 @@ from . import benchmark
 
 # (case, overrides of the full run, overrides of the quick run): sizes at which 2 ranks can help
 SCENES = [
-    ("dem.pour", {}, {}),
+    ("dem.pour", {"time.t_end": 0.02}, {}),  # the first fifth of the pour: 2,000 steps of 10,000 spheres
     ("beam.cantilever", {}, {}),
     ("peridynamics.cross_engine_elastic", {}, {}),
     ("sph.dam_break", {}, {}),
