@@ -104,7 +104,7 @@ def measure(model, n, threads, quick):
         check.advance(0, 3)
         same = bool(np.array_equal(check.state(), ref.state()))
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
-        steps = max(4, int((2e8 if quick else 1e10) / sites))  # about 0.5 s a repeat
+        steps = max(4, int((2e8 if quick else 5e9) / sites))  # about 0.25 s a repeat
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
         cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
@@ -126,7 +126,7 @@ def measure_large(model, n, threads):
     rows = []
     for th in threads:
         rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, None, 7, th, planes=planes),
-                             max(4, int(1e10 / (n * n))), 5, with_counts_per_s=None,
+                             max(4, int(5e9 / (n * n))), 5, with_counts_per_s=None,
                              identical="kernels checked at the smaller sizes"))
     return rows
 
@@ -176,7 +176,7 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
                  "end of the run (other processes share the cores: a load above the core count makes "
                  "the 2-thread rows and the bandwidth unreliable)")
-    notes.append("medians of 5 timed repeats of about 1e10 site updates (3 for the look-up table and "
+    notes.append("medians of 5 timed repeats of about 5e9 site updates (3 for the look-up table and "
                  "the with-counts rates) after a warm-up; bit-sliced states asserted identical "
                  "to the look-up-table engine after 3 steps from the same state")
     if quick:
