@@ -110,6 +110,8 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
         try:
             _correctness(session, ids, scenes, done, out)
             _timing(session, scenes, timed, names, quick, bench)
+            from . import cost as cost_pages  # timed one at a time too, cached like the rest
+            cost_rows = [] if only else cost_pages.measure(quick, store, session)
         except KeyboardInterrupt:
             rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
             store.record(rows, "report (interrupted)")
@@ -117,8 +119,6 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
         kind = session.kind
         hits = (session.cache.hits, session.cache.ran) if session.cache else None
     all_rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
-    from . import cost as cost_pages  # timed alone too, after the parallel phase
-    cost_rows = [] if only else cost_pages.measure(quick, store)
     all_rows += cost_rows
     run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = dict(environment(), executor=kind)

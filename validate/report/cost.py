@@ -20,21 +20,79 @@ from ..results import atomic_write
 from .cost_figures import cost_figure, scan_figure
 
 
-def measure(quick: bool, store) -> list[dict]:
+def measure(quick: bool, store, session=None) -> list[dict]:
     """Every problem's routes (fresh measurements; heavy routes only from the store) and the
-    claim's scans; one row per point, kind = cost / cost_scan."""
+    claim's scans; one row per point, kind = cost / cost_scan. With a session (the report's),
+    each problem and the scans are one timed task each, answered from the results store when
+    nothing they run changed (cost_tasks)."""
+    from ..execute import Inline, drive
+    tasks = cost_tasks(quick, session)
+    t0 = [time.perf_counter()]
+
+    def one(task):
+        res = yield [task]
+        return res[0]
+
+    def done(i, outcome):
+        res = outcome.get()
+        n = len(res["value"]) if res["ok"] else "no"
+        where = ", from the store" if res.get("reused") else ""
+        print(f"[cost] {tasks[i].label[5:]}: {n} rows ({time.perf_counter() - t0[0]:.1f} s{where})",
+              file=sys.stderr, flush=True)
+        t0[0] = time.perf_counter()
+
+    plans = [one(t) for t in tasks]
+    outs = (session.drive(plans, timing=True, on_done=done) if session is not None
+            else drive(plans, Inline(), on_done=done))
     rows = []
-    for name, problem in cost.problems().items():
-        t0 = time.perf_counter()
-        have, new = collect(problem, store, quick=quick, fresh=True, heavy=False)
-        stored = [r for r in collect(problem, store, quick=quick, measure=False)[0]
-                  if cost.get(name).route(r["route"]).heavy]
-        rows += new + [dict(r, from_store=True) for r in stored]
-        print(f"[cost] {name}: {len(new)} rows ({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
-    t0 = time.perf_counter()
-    rows += claim.scans(quick)
-    print(f"[cost] claim scans ({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
+    for task, o in zip(tasks, outs):
+        res = o.get()
+        if not res["ok"]:  # a broken problem is reported on its page, the report goes on
+            rows.append(dict(kind="cost", problem=task.args[0], route=None, status="error",
+                             reason=f"{res['error']['type']}: {res['error']['message']}"))
+            continue
+        rows += [dict(r, reused=res.get("reused", False), revision=res.get("revision")) for r in res["value"]]
+    for name, problem in cost.problems().items():  # the heavy routes: `partival cost` measures them
+        rows += [dict(r, from_store=True) for r in collect(problem, store, quick=quick, measure=False)[0]
+                 if cost.get(name).route(r["route"]).heavy]
     return rows
+
+
+def measure_problem(name: str, quick: bool) -> list[dict]:
+    """A problem's routes measured now (a task), the heavy ones left out."""
+    return collect(cost.problems()[name], None, quick=quick, fresh=True, heavy=False)[1]
+
+
+def measure_scans(_name: str, quick: bool) -> list[dict]:
+    return claim.scans(quick)
+
+
+def cost_tasks(quick: bool, session=None) -> list:
+    """One task per problem and one for the claim's scans. Key: the routes (route_key: case
+    file, overrides, judge) and the values they plan, each route's engine (name, version, the
+    code it runs) and its judges' code, the cost code, the machine and packages (these are
+    timings), cases/data."""
+    from .. import cache
+    from ..cost.measure import route_key, route_scene
+    from ..execute import Task
+    from .env import environment
+    from .plan import _machine
+    tasks = []
+    items = [(name, measure_problem, p.mode(quick).routes) for name, p in cost.problems().items()]
+    items.append(("claim scans", measure_scans, [r for _, _, lines in claim.SCANS for r, *_ in lines]))
+    for name, fn, routes in items:
+        key = None
+        if session is not None and session.cache is not None:
+            key = cache.digest(dict(
+                v=cache.VERSION, what="cost", name=name, quick=quick, data=cache.data_hash(),
+                code=cache.code_hash(("validate.report.cost",)), machine=_machine(),
+                packages=environment()["packages"],
+                routes=[dict(key=route_key(r), name=r.name, values=r.plan(quick), heavy=r.heavy,
+                             engine=cache.engine_identity(r.engine, route_scene(r)),
+                             judge=cache.code_hash(cache.judge_modules(r.method)))
+                        for r in routes if not r.na]))
+        tasks.append(Task(fn, (name, quick), key=key, label=f"cost {name}"))
+    return tasks
 
 
 def _fmt(x, spec=".3g"):
@@ -158,7 +216,19 @@ def _protocol(loads, rows, problem):
             "over the points that still improved by 20 % on the coarser ones (for a statistical route, fitted "
             "as error^2 = floor^2 + B/x, p = 2 x the exponent of time in x)."
             + (f" Taken from the results store (measured by <code>partival cost</code>): "
-               f"{html.escape(', '.join(stored))}." if stored else "") + "</p>")
+               f"{html.escape(', '.join(stored))}." if stored else "")
+            + (" Reused from the results store (the routes, their engines' code and this machine "
+               "unchanged since they were measured): " + html.escape(_reused(rows, problem)) + "."
+               if _reused(rows, problem) else "") + "</p>")
+
+
+def _reused(rows, problem) -> str:
+    """The routes of this page answered from the store's cache, with the revisions that made them."""
+    got = {}
+    for r in rows:
+        if r.get("reused") and r.get("problem") == problem.name and not r.get("from_store"):
+            got.setdefault(r["route"], set()).add(r.get("revision") or "?")
+    return ", ".join(f"{k} (revision {'/'.join(sorted(v))})" for k, v in sorted(got.items()))
 
 
 def _page(title, body, footer):
