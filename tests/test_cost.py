@@ -246,3 +246,27 @@ def test_cost_pages_from_constructed_rows(tmp_path, monkeypatch):
     assert "not reachable" in page and "0.019" in page          # the saturated route and its floor
     assert "extrapolated" in page and "no such case" in page    # the n/a route's reason
     assert (tmp_path / "tables" / "cost-toy.csv").read_text().startswith("tolerance,cheapest")
+
+
+def test_report_cost_tasks_come_from_the_store_when_nothing_changed(tmp_path, monkeypatch):
+    """The report measures each problem as one task keyed by its routes, engines and code: a
+    second session answers it from the store with the same rows; --force measures again."""
+    from validate import cost
+    from validate.cost import claim
+    from validate.report import cost as pages
+    from validate.results import Store
+    from validate.session import Session
+    hertz = {"hertz": cost.problems()["hertz"]}
+    monkeypatch.setattr(cost, "problems", lambda: hertz)
+    monkeypatch.setattr(claim, "SCANS", ())
+    store = Store(tmp_path)
+    got = []
+    for force in (False, False, True):
+        with Session(1, None, None, store, reuse=True, force=force) as s:
+            rows = pages.measure(True, store, s)
+            got.append(([r for r in rows if r.get("status") == "measured"], s.cache.hits, s.cache.ran))
+    (first, h0, r0), (second, h1, r1), (third, h2, r2) = got
+    assert (h0, r0) == (0, 2) and (h1, r1) == (2, 0) and (h2, r2) == (0, 2)
+    assert first and [r["reused"] for r in second] == [True] * len(second)
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("reused", "revision")} for r in rows]  # noqa: E731
+    assert strip(first) == strip(second)  # the stored rows, timings included
