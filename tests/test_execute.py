@@ -94,3 +94,36 @@ def test_jsonl_store_with_two_concurrent_writers_loses_no_row(tmp_path):
     from validate.results import Store
     lines = [json.loads(x) for f in tmp_path.glob("*.jsonl") for x in f.read_text().splitlines()]
     assert len(lines) == 30 and len(Store(tmp_path).runs()) == 30
+
+
+def span(x):
+    """(start, end, pid) of a short sleep."""
+    t0 = time.time()
+    time.sleep(0.15)
+    return (t0, time.time(), os.getpid())
+
+
+def test_timed_lane_one_task_at_a_time_beside_the_ordinary_work():
+    """lanes: the timed plans' tasks run one at a time on one worker while the ordinary ones
+    share the others; results in order as ever. Overlaps are counted from the tasks' own clocks."""
+    pool = Local(3)
+    try:
+        out = drive([plan(span, range(8)), plan(span, range(4))], pool, lanes=[0, 1])
+    finally:
+        pool.shutdown()
+    ordinary, timed = out[0].get(), out[1].get()
+
+    def most_at_once(spans):
+        edges = sorted([(a, 1) for a, _, _ in spans] + [(b, -1) for _, b, _ in spans])
+        n = best = 0
+        for _, d in edges:
+            n += d
+            best = max(best, n)
+        return best
+
+    assert most_at_once(timed) == 1  # never two timed tasks at once
+    assert most_at_once(ordinary) <= 2  # one of the three workers kept for the timed lane
+    t_first, t_last = min(a for a, _, _ in timed), max(b for _, b, _ in timed)
+    assert any(a < t_last and b > t_first for a, b, _ in ordinary)  # they did run beside each other
+    serial = drive([plan(span, range(2)), plan(span, range(2))], Inline(), lanes=[0, 1])
+    assert [len(o.get()) for o in serial] == [2, 2]

@@ -73,6 +73,10 @@ def test_rows_equal_serially_in_parallel_and_on_dask_then_come_from_the_store(tm
     assert all(r["reused"] is False for r in b if "reused" in r) and any("reused" in r for r in b)
     index = (tmp_path / "out" / "index.html").read_text()
     assert "one at a time after the parallel" in index and "run now" in index
+    beside = report(tmp_path, tmp_path / "s3", "-j", "2", "--timing", "beside", cases=cases)
+    assert beside.returncode == 0, beside.stderr  # the timed points beside the checks: the same rows
+    assert [strip(r) for r in rows(tmp_path / "s3")] == [strip(r) for r in a]
+    assert "on a worker kept for them" in (tmp_path / "out" / "index.html").read_text()
 
     again = report(tmp_path, store, cases=cases)  # nothing changed: every task from the store
     assert again.returncode == 0 and ", 0 run" in again.stderr, again.stderr

@@ -81,6 +81,10 @@ def _parser() -> argparse.ArgumentParser:
     sp.add_argument("--store", help="results store folder (default reports/runs)")
     sp.add_argument("--np", type=_positive, default=1, help="MPI ranks of the LAMMPS runs")
     sp.add_argument("--no-cache", action="store_true", help="neither reuse nor keep results in the store's cache")
+    sp.add_argument("--timing", choices=("alone", "beside"), default="alone",
+                    help="alone: the timed work (work-precision, benchmarks, cost pages) after the parallel "
+                         "phase, the other workers idle; beside: on one worker kept for it while the others "
+                         "run the checks (benchmarks on several cores still alone, last)")
     parallel(sp, cache_default=True)
     from .cost.command import add_parser as cost_parser
     cost_parser(sub)
@@ -347,7 +351,7 @@ def cmd_report(args) -> int:
 
     return build(out=args.out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
                  scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
-                 reuse=not args.no_cache)
+                 reuse=not args.no_cache, timing=args.timing)
 
 
 def cmd_engines(args) -> int:

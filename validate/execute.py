@@ -283,15 +283,16 @@ def make_pool(jobs: int = 1, scheduler: str | None = None, isolate: bool = False
 # --- driving plans ------------------------------------------------------------------------------
 
 class _Node:
-    __slots__ = ("gen", "parent", "slot", "items", "results", "pending", "top")
+    __slots__ = ("gen", "parent", "slot", "items", "results", "pending", "top", "lane")
 
-    def __init__(self, gen, parent=None, slot=0, top=None):
+    def __init__(self, gen, parent=None, slot=0, top=None, lane=0):
         self.gen, self.parent, self.slot, self.top = gen, parent, slot, top
+        self.lane = parent.lane if parent is not None else lane
         self.items, self.results, self.pending = [], [], 0
 
 
 def drive(plans, pool, store=None, timeout: float | None = None, capacity: int | None = None,
-          on_done=None, on_task=None, on_new=None, env=None) -> list[Outcome]:
+          on_done=None, on_task=None, on_new=None, env=None, lanes=None) -> list[Outcome]:
     """Run every plan to its end; returns their Outcomes in the order given.
 
     pool: Inline, Local or Dask; store: a validate.cache.Cache (None: nothing reused or kept);
@@ -299,26 +300,32 @@ def drive(plans, pool, store=None, timeout: float | None = None, capacity: int |
     capacity: tasks in flight at once (default one per worker; 1 for timing phases);
     on_done(i, outcome) as each plan ends; on_task(task, result) as each task result arrives
     (from a worker or the store); on_new(task) as each task is planned; env: environment
-    variables of every task.
+    variables of every task; lanes: per plan 0 (ordinary) or 1 (timed): at most one timed task
+    in flight at a time, on a worker kept for it while timed work remains, the ordinary tasks on
+    the other workers (one worker, or capacity 1: the plans in order, as without lanes).
     """
     d = _Driver(pool, store, timeout, capacity or pool.workers, on_done, on_task)
     d.on_new, d.env = on_new, dict(env or {})
-    return d.run(plans)
+    return d.run(plans, lanes)
 
 
 class _Driver:
     def __init__(self, pool, store, timeout, capacity, on_done, on_task):
         self.pool, self.store, self.timeout, self.capacity = pool, store, timeout, capacity
         self.on_done, self.on_task = on_done, on_task
-        self.ready, self.inflight, self.suspects = deque(), {}, deque()
+        self.ready, self.inflight, self.suspects = (deque(), deque()), {}, deque()
         self.inline = isinstance(pool, Inline)
 
-    def run(self, plans):
+    def run(self, plans, lanes=None):
         plans = list(plans)
         self.outcomes = [None] * len(plans)
-        todo = deque(enumerate(plans))
+        lanes = list(lanes or [0] * len(plans))
+        if self.capacity < 2:  # nothing runs beside anything: one queue, in the order given
+            lanes = [0] * len(plans)
+        todo = (deque((i, p) for i, p in enumerate(plans) if lanes[i] == 0),
+                deque((i, p) for i, p in enumerate(plans) if lanes[i] == 1))
         try:
-            while todo or self.ready or self.inflight or self.suspects:
+            while any(todo) or any(self.ready) or self.inflight or self.suspects:
                 self._fill(todo)
                 if self.inflight:
                     self._collect()
@@ -328,19 +335,26 @@ class _Driver:
         return self.outcomes
 
     def _fill(self, todo):
-        limit = 1 if self.suspects else self.capacity
-        while len(self.inflight) < limit:
-            if self.suspects and not self.inflight:
+        while True:
+            if self.suspects:
+                if self.inflight:
+                    break
                 self._submit(*self.suspects.popleft(), tries=1)
-            elif self.suspects:
+                continue
+            timed = sum(1 for n, *_ in self.inflight.values() if n.lane == 1)
+            ordinary = len(self.inflight) - timed
+            # while timed work remains, one worker is kept for it
+            keep = 1 if (timed or self.ready[1] or todo[1]) else 0
+            lane = 1 if (not timed and (self.ready[1] or todo[1])
+                         and len(self.inflight) < self.capacity) else \
+                0 if ordinary < self.capacity - keep and (self.ready[0] or todo[0]) else None
+            if lane is None:
                 break
-            elif self.ready:
-                self._submit(*self.ready.popleft())
-            elif todo:
-                i, gen = todo.popleft()
-                self._advance(_Node(gen, top=i), None)
+            if self.ready[lane]:
+                self._submit(*self.ready[lane].popleft())
             else:
-                break
+                i, gen = todo[lane].popleft()
+                self._advance(_Node(gen, top=i, lane=lane), None)
 
     def _submit(self, node, slot, task, tries=0):
         args = task.args if self.inline else portable(task.args)
@@ -400,7 +414,8 @@ class _Driver:
             again = [(n, s, t) for (n, s, t, _, _) in self.inflight.values()]
             self.inflight.clear()
             self.pool.restart()
-            self.ready.extendleft(reversed(again))
+            for item in reversed(again):
+                self.ready[item[0].lane].appendleft(item)
 
     def _finish_task(self, node, slot, task, res):
         if self.store is not None and task.key:
@@ -441,7 +456,7 @@ class _Driver:
                         node.results[i] = hit
                         node.pending -= 1
                     else:
-                        self.ready.append((node, i, item))
+                        self.ready[node.lane].append((node, i, item))
                 else:
                     self._advance(_Node(item, node, i), None)
             node.pending -= 1  # the sentinel: the batch is fully handed out
@@ -464,7 +479,8 @@ class _Driver:
         for f in list(self.inflight):
             f.cancel()
         self.inflight.clear()
-        self.ready.clear()
+        for q in self.ready:
+            q.clear()
         if not self.inline:
             self.pool.kill()
 

@@ -1,6 +1,6 @@
 """Benchmarks: throughput measured in one run, reference beside peers and the machine.
 
-A benchmark module registers `@benchmark(name, title)` on `fn(quick: bool) -> dict` returning
+A benchmark module registers `@benchmark(name, title[, alone])` on `fn(quick: bool) -> dict` returning
 {"columns": [...], "rows": [dict, ...], "notes": [str, ...]} and optionally "plot":
 {x, y, group, xlabel, ylabel, loglog}, which the report draws from the rows. Benchmarks are never timed tests: tests may run them in quick
 mode only to check that they work, never to assert a time. `partival bench` runs them and
@@ -13,9 +13,11 @@ from ..registry import Registry
 BENCHMARKS = Registry("benchmark", "validate.benchmarks")
 
 
-def benchmark(name: str, title: str):
+def benchmark(name: str, title: str, alone: bool = False):
+    """alone: the benchmark uses more than one core at once (threads, MPI ranks), so the report
+    runs it with every other worker idle, after everything else."""
     def deco(fn):
-        fn.title = title
+        fn.title, fn.alone = title, alone
         BENCHMARKS[name] = fn
         return fn
     return deco

@@ -158,7 +158,8 @@ def margolus_rows(n, steps):
     return rows
 
 
-@benchmark("automata", "Computing automata: Life against lifelib and Golly, the extreme-SIMD table")
+@benchmark("automata", "Computing automata: Life against lifelib and Golly, the extreme-SIMD table",
+           alone=True)
 def automata_benchmark(quick: bool) -> dict:
     threads = [t for t in (1, 2) if t <= (os.cpu_count() or 1)]
     check_identity()

@@ -34,7 +34,7 @@ def _run(scene, n, repeats):
     return float(np.median(walls)), traj
 
 
-@benchmark("lammps_ranks", "LAMMPS with 2 MPI ranks against 1: speedup and agreement, per method")
+@benchmark("lammps_ranks", "LAMMPS with 2 MPI ranks against 1: speedup and agreement, per method", alone=True)
 def lammps_ranks(quick: bool):
     from ..adapters import get
     from ..cases import load

@@ -131,7 +131,7 @@ def measure_large(model, n, threads):
     return rows
 
 
-@benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling")
+@benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling", alone=True)
 def lattice_gas_benchmark(quick: bool) -> dict:
     from reference.lattice_gas import bits as B
 

@@ -150,7 +150,7 @@ def _lbmpy_variants(t):
     return out
 
 
-@benchmark("lbm_mlups", "LBM D2Q9 BGK, periodic: MLUPS of the reference and lbmpy beside the roofline")
+@benchmark("lbm_mlups", "LBM D2Q9 BGK, periodic: MLUPS of the reference and lbmpy beside the roofline", alone=True)
 def mlups(quick: bool) -> dict:
     import importlib.util
 

@@ -75,17 +75,30 @@ def measure(scene, progress=None) -> list[dict]:
     return rows
 
 
-TIMING_NOTE = ("Work-precision points and benchmarks were timed one at a time after the parallel "
-               "correctness phase, on one worker while the others stood idle; checks, convergence "
-               "levels and stability probes ran in parallel ({kind}).")
+TIMING_NOTES = {
+    "alone": ("Work-precision points and benchmarks were timed one at a time after the parallel "
+              "correctness phase, on one worker while the others stood idle; checks, convergence "
+              "levels and stability probes ran in parallel ({kind})."),
+    "beside": ("Work-precision points and one-core benchmarks were timed one at a time on a worker kept "
+               "for them while the other workers ran the checks, convergence levels and stability probes "
+               "({kind}; the cores share the memory bus and caches, see docs/scale.md for what that "
+               "changes); benchmarks on several cores ran last, with every other worker idle."),
+}
+
+
+def timing_note(env) -> str:
+    return TIMING_NOTES[env.get("timing", "alone")].format(kind=env.get("executor", "serial"))
 
 
 def build(out=None, quick=False, only=None, store: Store | None = None, jobs: int = 1,
           scheduler: str | None = None, timeout: float | None = None, force: bool = False,
-          np: int = 1, reuse: bool = True) -> int:
+          np: int = 1, reuse: bool = True, timing: str = "alone") -> int:
     """Run every case's measurements and write the report. jobs/scheduler: where the tasks run
     (validate.execute); reuse: answer unchanged units from the store (force: run all again);
-    np: MPI ranks of the LAMMPS runs; timeout: one task's wall-clock limit, s."""
+    np: MPI ranks of the LAMMPS runs; timeout: one task's wall-clock limit, s; timing: 'alone'
+    (the timed work after the parallel phase, the other workers idle) or 'beside' (one worker
+    kept for the timed work while the others run the checks; benchmarks on several cores still
+    alone, at the end)."""
     from ..session import Session
     out = Path(out or ROOT / "reports")
     store = store or Store()
@@ -107,11 +120,15 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
     bench, names = [], ([] if only else _bench_names())
     with Session(jobs, scheduler, timeout, store, reuse=reuse, force=force, np=np,
                  trajectories=True) as session:
+        from . import cost as cost_pages  # timed one at a time too, cached like the rest
+        cost_rows = []
+        phases = [_correctness(session, ids, scenes, done, out)] + _timing(session, scenes, timed, names, quick, bench)
+        if not only:
+            phases.append(cost_pages.phase(quick, store, session, cost_rows))
         try:
-            _correctness(session, ids, scenes, done, out)
-            _timing(session, scenes, timed, names, quick, bench)
-            from . import cost as cost_pages  # timed one at a time too, cached like the rest
-            cost_rows = [] if only else cost_pages.measure(quick, store, session)
+            run_phases(session, phases, beside=timing == "beside")
+            if not only:
+                cost_rows = cost_pages.finish(cost_rows, quick, store)
         except KeyboardInterrupt:
             rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
             store.record(rows, "report (interrupted)")
@@ -121,7 +138,7 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
     all_rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
     all_rows += cost_rows
     run_id = store.record(all_rows, "report --quick" if quick else "report")
-    env = dict(environment(), executor=kind)
+    env = dict(environment(), executor=kind, timing=timing if jobs > 1 or scheduler else "alone")
     if cost_rows:
         cost_pages.write(out, cost_rows, store, env, quick)
     if bench:
@@ -151,31 +168,68 @@ def _ordered(ids, done, timed) -> list[dict]:
     return rows
 
 
-def _say(line, tty, bar=None):
-    if tty and bar is not None:
+_BAR = {"bar": None}  # the progress bar of the phases now running (lines are written above it)
+
+
+def _say(line, tty=None):
+    bar = _BAR["bar"]
+    if bar is not None and not bar.disable:
         bar.write(line)
     else:
         print(line, file=sys.stderr, flush=True)
 
 
-def _bars(desc, tty):
-    bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc=desc)
+class Phase:
+    """Plans with their on_done(i, outcome); lane 1: timed (one task at a time); alone: run
+    with every other worker idle (a benchmark on several cores)."""
 
-    def new(task):
-        bar.total += 1
-        bar.refresh()
-
-    return bar, new, lambda task, res: bar.update(1)
+    def __init__(self, desc, plans, on_done, lane=0, alone=False):
+        self.desc, self.plans, self.on_done, self.lane, self.alone = desc, plans, on_done, lane, alone
 
 
-def _correctness(session, ids, scenes, done, out):
-    """Phase 1, in parallel: every case's runs, convergence levels, stability probes, then its
-    pictures. One line per case as it finishes."""
-    from .plan import case_plan
+def run_phases(session, phases, beside: bool):
+    """beside (and two workers or more): the ordinary phases and the timed ones together, the
+    timed tasks one at a time on a worker kept for them (validate.execute lanes); then the
+    phases that run alone. Otherwise one phase after another, the timed ones one task at a time
+    with the other workers idle."""
     tty = sys.stderr.isatty()
+    together = beside and session.pool.workers >= 2
+    groups = ([[p for p in phases if not p.alone]] + [[p] for p in phases if p.alone]) if together \
+        else [[p] for p in phases]
+    for group in groups:
+        group = [p for p in group if p.plans]
+        if not group:
+            continue
+        plans, lanes, owner = [], [], []
+        for p in group:
+            plans += p.plans
+            lanes += [p.lane] * len(p.plans)
+            owner += [(p, i) for i in range(len(p.plans))]
+        bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc="; ".join(p.desc for p in group))
+        _BAR["bar"] = bar
+
+        def new(task):
+            bar.total += 1
+            bar.refresh()
+
+        def done(k, outcome):
+            p, i = owner[k]
+            p.on_done(i, outcome)
+
+        try:
+            session.drive(plans, timing=len(group) == 1 and group[0].lane == 1, on_done=done, on_new=new,
+                          on_task=lambda task, res: bar.update(1), lanes=lanes if len(group) > 1 else None)
+        finally:
+            bar.close()
+            _BAR["bar"] = None
+
+
+def _correctness(session, ids, scenes, done, out) -> Phase:
+    """Every case's runs, convergence levels, stability probes, then its pictures (in
+    parallel). One line per case as it finishes."""
+    from .plan import case_plan
     order = [cid for cid in ids if cid in scenes]
-    bar, new, got = _bars("checks, studies, pictures", tty)
-    t0 = {cid: time.perf_counter() for cid in order}
+    t0 = time.perf_counter()
     count = {"n": len(done)}
 
     def finished(i, outcome):
@@ -193,13 +247,9 @@ def _correctness(session, ids, scenes, done, out):
             r.get("passed", True) for r in rows if r["kind"] != "run")
         reused = all(r.get("reused") for r in rows if "reused" in r) and any("reused" in r for r in rows)
         _say(f"[{count['n']}/{len(ids)}] {cid}: {'pass' if ok else 'FAIL'} "
-             f"(at {time.perf_counter() - t0[cid]:.1f} s{', from the store' if reused else ''})", tty, bar)
+             f"(at {time.perf_counter() - t0:.1f} s{', from the store' if reused else ''})")
 
-    try:
-        session.drive([case_plan(scenes[cid], session, out) for cid in order], on_done=finished,
-                      on_new=new, on_task=got)
-    finally:
-        bar.close()
+    return Phase("checks, studies, pictures", [case_plan(scenes[cid], session, out) for cid in order], finished)
 
 
 def _bench_names():
@@ -207,50 +257,48 @@ def _bench_names():
     return sorted(BENCHMARKS.load())
 
 
-def _timing(session, scenes, timed, names, quick, bench):
-    """Phase 2, one task at a time: work-precision points, then the benchmarks."""
+def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
+    """The timed work, one task at a time: work-precision points and the one-core benchmarks
+    (lane 1), then each benchmark that uses several cores (alone)."""
+    from ..benchmarks import BENCHMARKS
     from .plan import bench_task, timing_plan
-    tty = sys.stderr.isatty()
-    bar, new, got = _bars("timed runs (one at a time)", tty)
     wp = [cid for cid, s in scenes.items() if s.workprecision]
 
     def one(task):
         res = yield [task]
         return res[0]
 
-    plans = [timing_plan(scenes[cid], session) for cid in wp]
-    plans += [one(bench_task(name, quick, session)) for name in names]
-    t0 = time.perf_counter()
+    def put(i, outcome):
+        timed[wp[i]] = outcome.get()
 
-    def finished(i, outcome):
-        nonlocal t0
-        if i < len(wp):
-            timed[wp[i]] = outcome.get()
-            return
-        name = names[i - len(wp)]
-        res = outcome.get()
-        row = res["value"] if res["ok"] else dict(
-            name=name, title=name, status="error", columns=[], rows=[], notes=[], quick=quick,
-            error=f"{res['error']['type']}: {res['error']['message']}")
-        for k in ("reused", "revision", "computed_at"):
-            if k in res:
-                row[k] = res[k]
-        bench.append(row)
-        _say(f"[bench] {name}: {row['status']} ({time.perf_counter() - t0:.1f} s"
-             f"{', from the store' if res.get('reused') else ''})", tty, bar)
+    def bench_done(name):
         t0 = time.perf_counter()
 
-    try:
-        session.drive(plans, timing=True, on_done=finished, on_new=new, on_task=got)
-    finally:
-        bar.close()
+        def finished(_, outcome):
+            res = outcome.get()
+            row = res["value"] if res["ok"] else dict(
+                name=name, title=name, status="error", columns=[], rows=[], notes=[], quick=quick,
+                error=f"{res['error']['type']}: {res['error']['message']}")
+            for k in ("reused", "revision", "computed_at"):
+                if k in res:
+                    row[k] = res[k]
+            bench.append(row)
+            took = res.get("value", {}).get("bench_s") if res["ok"] else None
+            _say(f"[bench] {name}: {row['status']} ({'from the store' if res.get('reused') else f'{took or time.perf_counter() - t0:.1f} s'})")
+        return finished
+
+    alone = {n for n in names if getattr(BENCHMARKS.get_fn(n), "alone", False)}
+    phases = [Phase("work-precision (timed)", [timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
+    phases += [Phase(f"bench {n} (timed)", [one(bench_task(n, quick, session))], bench_done(n), lane=1,
+                     alone=n in alone) for n in names]
+    return phases
 
 
 def _bench_page(out, bench, env, quick):
     body = ["<p><a href='index.html'>&larr; all cases</a></p><h1>Benchmarks</h1>",
             "<p>Throughput measured in one run on this machine (medians of repeats); ratios "
             "compare engines measured side by side. Not timed tests.</p>",
-            f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))}</p>"]
+            f"<p class='note'>{html.escape(timing_note(env))}</p>"]
     for b in bench:
         body.append(f"<h2 id='{html.escape(b['name'])}'>{html.escape(b['title'])}</h2>")
         if _source(b):
@@ -370,7 +418,7 @@ def _case_page(out, scene, rows, store, run_id, env, quick, artifacts=None):
         _csv(out, f"{cid}-{kind}", df)
         body.append(_table(df, "result"))
     if [r for r in rows if r["kind"] == "workprecision" and "median_s" in r]:
-        body.append(f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))}</p>")
+        body.append(f"<p class='note'>{html.escape(timing_note(env))}</p>")
     body += _artifacts(out, scene, artifacts)
     body.append(f"<h2>Scene file</h2><details><summary>{html.escape(Path(scene.path).name)}</summary>"
                 f"<pre>{html.escape(Path(scene.path).read_text())}</pre></details>")
@@ -471,7 +519,7 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick, with_cost=False):
             f"compare against analytic solutions, published data or another engine with stated "
             f"tolerances. Run {run_id}. <a href='benchmarks.html'>Benchmarks</a>.{cost}</p>"
             + summary.section(fx.METHODS, ids, scenes, rows, links) + "<h2>Every case</h2>"
-            f"<p class='note'>{html.escape(TIMING_NOTE.format(kind=env.get('executor', 'serial')))} "
+            f"<p class='note'>{html.escape(timing_note(env))} "
             f"Each row says whether it was run now or reused from the results store (its content "
             f"key: the scene, the engine and its version, the code it executes; --force runs all again).</p>"
             f"<div class='wide'><table>{''.join(lines)}</table></div>")

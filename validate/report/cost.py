@@ -26,6 +26,18 @@ def measure(quick: bool, store, session=None) -> list[dict]:
     each problem and the scans are one timed task each, answered from the results store when
     nothing they run changed (cost_tasks)."""
     from ..execute import Inline, drive
+    rows = []
+    p = phase(quick, store, session, rows)
+    if session is not None:
+        session.drive(p.plans, timing=True, on_done=p.on_done)
+    else:
+        drive(p.plans, Inline(), on_done=p.on_done)
+    return finish(rows, quick, store)
+
+
+def phase(quick: bool, store, session, rows: list):
+    """The report's phase (validate.report.Phase, timed) that appends the measured rows to rows."""
+    from . import Phase
     tasks = cost_tasks(quick, session)
     t0 = [time.perf_counter()]
 
@@ -34,25 +46,26 @@ def measure(quick: bool, store, session=None) -> list[dict]:
         return res[0]
 
     def done(i, outcome):
-        res = outcome.get()
+        res, task = outcome.get(), tasks[i]
         n = len(res["value"]) if res["ok"] else "no"
-        where = ", from the store" if res.get("reused") else ""
-        print(f"[cost] {tasks[i].label[5:]}: {n} rows ({time.perf_counter() - t0[0]:.1f} s{where})",
-              file=sys.stderr, flush=True)
+        took = "from the store" if res.get("reused") else f"{res.get('wall_s') or time.perf_counter() - t0[0]:.1f} s"
+        print(f"[cost] {task.label[5:]}: {n} rows ({took})", file=sys.stderr, flush=True)
         t0[0] = time.perf_counter()
-
-    plans = [one(t) for t in tasks]
-    outs = (session.drive(plans, timing=True, on_done=done) if session is not None
-            else drive(plans, Inline(), on_done=done))
-    rows = []
-    for task, o in zip(tasks, outs):
-        res = o.get()
         if not res["ok"]:  # a broken problem is reported on its page, the report goes on
             rows.append(dict(kind="cost", problem=task.args[0], route=None, status="error",
                              reason=f"{res['error']['type']}: {res['error']['message']}"))
-            continue
-        rows += [dict(r, reused=res.get("reused", False), revision=res.get("revision")) for r in res["value"]]
-    for name, problem in cost.problems().items():  # the heavy routes: `partival cost` measures them
+            return
+        rows.extend(dict(r, reused=res.get("reused", False), revision=res.get("revision")) for r in res["value"])
+
+    return Phase("cost pages (timed)", [one(t) for t in tasks], done, lane=1)
+
+
+def finish(rows: list, quick: bool, store) -> list[dict]:
+    """rows in the tasks' order, then the heavy routes' latest rows from the store (`partival
+    cost` measures them)."""
+    order = {name: i for i, name in enumerate(list(cost.problems()) + ["claim scans"])}
+    rows.sort(key=lambda r: order.get(r.get("problem") if r.get("kind") == "cost" else "claim scans", 0))
+    for name, problem in cost.problems().items():
         rows += [dict(r, from_store=True) for r in collect(problem, store, quick=quick, measure=False)[0]
                  if cost.get(name).route(r["route"]).heavy]
     return rows
