@@ -102,6 +102,27 @@ def test_bitpacked_equals_lut_on_a_torus(rule):
                 assert np.array_equal(fast.state()[0], ref), f"{rule}, {threads} threads, generation {g}"
 
 
+@pytest.mark.parametrize("ny, nx, block", [(23, 64, 5), (17, 128, 4), (40, 192, 7), (9, 64, 128),
+                                            (300, 256, 128)])
+def test_blocked_life_kernel_equals_the_general_rule_kernel(ny, nx, block):
+    """The B3/S23 kernel (flat blocks, the rule on the 9-sum mod 8) equals the general
+    born/keep-mask kernel, itself equal to the table above, for one-word rows, blocks that do
+    not divide the height, a block taller than the lattice, and 2 threads (bands of rows)."""
+    born, keep, special = B.rule_masks({3}, {2, 3})
+    assert special
+    cells = P.soup((ny, nx), 0.4, np.random.default_rng(ny))
+    a = B.pack(cells)
+    ref = B.run_serial(a.copy(), np.empty_like(a), 9, born, keep, False)[0]
+    ref_lut = cells.copy()
+    for _ in range(9):
+        ref_lut = L.moore_step(ref_lut, R.moore_table({3}, {2, 3}))
+    assert np.array_equal(B.unpack(ref), ref_lut)
+    fast = B.run_serial(a.copy(), np.empty_like(a), 9, born, keep, True, block)[0]
+    assert np.array_equal(fast, ref)
+    two = B.run_threaded(a.copy(), np.empty_like(a), 9, born, keep, True, 2, block)[0]
+    assert np.array_equal(two, ref)
+
+
 def test_bitpacked_equals_lut_on_the_growing_plane():
     out = {}
     for impl in ("lut", "bitpacked"):

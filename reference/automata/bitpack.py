@@ -6,6 +6,18 @@ from __future__ import annotations
 import numpy as np
 
 _K = {}
+BLOCK = 128  # rows a block of the B3/S23 kernel: its hsum scratch, 2 x 130 rows, stays in L2
+
+
+def scratch(nw, block=BLOCK):
+    """The B3/S23 kernel's hsum scratch: two ((block + 2) nw,) uint64 views of one buffer, the
+    second 40 words (320 bytes) past the end of the first so that the two streams (and the
+    rows of the lattice, 512-byte multiples apart) do not share their low 12 address bits (a
+    load that looks like it aliases a recent store 4 KiB away waits for it: 5.0 against
+    5.3-6.2e10 cell updates/s measured)."""
+    m = (block + 2) * nw
+    buf = np.empty(2 * m + 40, np.uint64)
+    return buf[:m], buf[m + 40:]
 
 
 def kernels():
@@ -19,18 +31,19 @@ def kernels():
     return _K
 
 
-def run_serial(a, b, n, born, keep, special):
+def run_serial(a, b, n, born, keep, special, block=BLOCK):
     """n generations on one thread: one compiled call a generation (a few microseconds of
     Python against the generation's 0.1-1 ms). Returns (current, spare)."""
     band = kernels()["band"]
     buf = np.empty((3, 2, a.shape[1]), np.uint64)
+    h0, h1 = scratch(a.shape[1], block)
     for _ in range(n):
-        band(a, b, 0, a.shape[0], born, keep, special, buf)
+        band(a, b, 0, a.shape[0], born, keep, special, buf, h0, h1)
         a, b = b, a
     return a, b
 
 
-def run_threaded(a, b, n, born, keep, special, threads):
+def run_threaded(a, b, n, born, keep, special, threads, block=BLOCK):
     """n generations with `threads` Python threads, each running the compiled `band` on its
     share of the rows (numba releases the GIL), a barrier after every generation so that no
     row is read before the generation that writes it is complete. Returns (current, spare)."""
@@ -44,9 +57,10 @@ def run_threaded(a, b, n, born, keep, special, threads):
 
     def work(k):
         buf = np.empty((3, 2, nw), np.uint64)
+        h0, h1 = scratch(nw, block)
         src, dst = a, b
         for _ in range(n):
-            band(src, dst, edges[k], edges[k + 1], born, keep, special, buf)
+            band(src, dst, edges[k], edges[k + 1], born, keep, special, buf, h0, h1)
             barrier.wait()
             src, dst = dst, src
 
