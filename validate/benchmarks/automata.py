@@ -181,11 +181,15 @@ def automata_benchmark(quick: bool) -> dict:
             ceiling = bw[r["threads"]][0]
             r["ceiling_GB_per_s"] = ceiling / 1e9
             r["fraction_of_ceiling"] = r["bytes_per_cell"] * rate / ceiling
+            if r.get("best_per_s"):  # best against best, as the ceiling is a best of 9
+                r["best_fraction_of_ceiling"] = r["bytes_per_cell"] * r["best_per_s"] / ceiling
             r["ceiling_cell_updates_per_s"] = ceiling / r["bytes_per_cell"]
     notes = [f"copy bandwidth (read + write), {t} thread(s): {bw[t][0] / 1e9:.2f} GB/s (best of 9, "
              f"validate.benchmarks.lattice_gas.bandwidth)" for t in threads]
     notes.append("bit-packed states asserted equal to the look-up table (512^2 soup, 64 generations, "
                  "1 and 2 threads); the peers are checked cell for cell in cases/automata/")
+    notes.append("fraction_of_ceiling: the median rate over the best copy; best_fraction_of_ceiling: the "
+                 "best rate over it (like for like when neighbours slow some repeats)")
     notes.append("lifelib: its plane, 1 thread (it has no threads); bgolly: QuickLife on the torus, "
                  "1 thread, rate from the difference of two runs")
     notes.append("lattice-gas rows: validate.benchmarks.lattice_gas.measure at 1024^2 (site updates); "
@@ -196,5 +200,5 @@ def automata_benchmark(quick: bool) -> dict:
         notes.append("quick mode: 1024^2, fewer generations")
     cols = ["model", "engine", "size", "threads", "cell_updates_per_s", "best_per_s",
             "reference_1_thread_over_this", "bytes_per_cell", "ceiling_GB_per_s",
-            "ceiling_cell_updates_per_s", "fraction_of_ceiling", "status"]
+            "ceiling_cell_updates_per_s", "fraction_of_ceiling", "status", "best_fraction_of_ceiling"]
     return {"columns": cols, "rows": [{c: r.get(c) for c in cols} for r in rows], "notes": notes}
