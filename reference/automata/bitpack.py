@@ -13,8 +13,8 @@ def scratch(nw, block=BLOCK):
     """The B3/S23 kernel's hsum scratch: two ((block + 2) nw,) uint64 views of one buffer, the
     second 40 words (320 bytes) past the end of the first so that the two streams (and the
     rows of the lattice, 512-byte multiples apart) do not share their low 12 address bits (a
-    load that looks like it aliases a recent store 4 KiB away waits for it: 5.0 against
-    5.3-6.2e10 cell updates/s measured)."""
+    load that looks like it aliases a recent store 4 KiB away waits for it; two separate
+    allocations measured 5.8e10 against 6.2e10 cell updates/s with 128-row blocks, one run)."""
     m = (block + 2) * nw
     buf = np.empty(2 * m + 40, np.uint64)
     return buf[:m], buf[m + 40:]

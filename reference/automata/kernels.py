@@ -102,10 +102,10 @@ def add3(before, x, after):
 @nb.njit(cache=True, **FAST)
 def hsum_rows(x, h0, h1, nw):
     """hsum of whole rows stored flat: x (m,) = m // nw rows of nw words; h0, h1 (m,) out.
-    One long branch-free loop over the flat words (vectorised: no per-row loop start-up and
-    scalar tail, which at 64 words a row cost as much as the work), taking the word before
-    and after in flat order, then the first and last word of each row redone with the row's
-    own wrap-around (unsigned indices: no negative-index test)."""
+    One long branch-free loop over the flat words (vectorised, without the start-up and scalar
+    tail of a loop per 64-word row), taking the word before and after in flat order, then the
+    first and last word of each row redone with the row's own wrap-around (unsigned indices:
+    no negative-index test)."""
     m = x.shape[0]
     xl, xc, xr = x[0:m - 2], x[1:m - 1], x[2:m]
     o0, o1 = h0[1:m - 1], h1[1:m - 1]
