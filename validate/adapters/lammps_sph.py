@@ -83,14 +83,10 @@ def build_script(scene):
         Hf = g["fluid_height"] or g["height"]
         rho_w = S.eos_inverse(S.rho0 * abs(S.g[1]) * np.clip(Hf - walls[:, 1], 0.0, None))
     rho = np.concatenate([S.rho[: S.nf], rho_w])
+    box = [(num(lo[0]), num(hi[0])), (num(lo[1]), num(hi[1])), (num(-H), num(H))]
+    data = _save_data(scene, data_file(pts, rho, len(x0), m, box))
     cmds = ["units si", "dimension 2", f"boundary {bnd} p", "atom_style sph", "atom_modify map array",
-            "comm_modify vel yes", "newton on",
-            f"region box block {num(lo[0])} {num(hi[0])} {num(lo[1])} {num(hi[1])} {num(-H)} {num(H)}",
-            "create_box 2 box", f"mass 1 {num(m)}", f"mass 2 {num(m)}"]
-    for k, (x, y) in enumerate(pts):
-        cmds.append(f"create_atoms {1 if k < len(x0) else 2} single {num(x)} {num(y)} 0.0")
-    for k, r in enumerate(rho):
-        cmds.append(f"set atom {k + 1} sph/rho {num(r)}")
+            "comm_modify vel yes", "newton on", f"read_data {data}"]
     cmds += ["group fluid type 1", "group walls type 2",
              "pair_style sph/taitwater",
              f"pair_coeff * * {num(S.rho0)} {num(c0)} {num(alpha)} {num(H)}",
@@ -113,6 +109,36 @@ def build_script(scene):
              "walls: fixed particles (fix sph/stationary, density integrated)"
              + ("" if wall == "fixed" else f" in place of {wall} walls")]
     return cmds, len(x0), dt, per, tm["samples"], notes
+
+
+def data_file(pts, rho, nf, m, box) -> str:
+    """A LAMMPS data file (atom_style sph: id type rho esph cv x y z; type 1 the nf fluid
+    particles, 2 the walls; esph 0, cv 1 as create_atoms leaves them) for pts (N, 2), rho (N,),
+    the particle mass m and box ((lo, hi) strings per axis). One read_data in place of a
+    create_atoms single and a set per particle: those cost O(N) each (LAMMPS re-maps the atoms
+    per command), 74 s of setup at 1e5 particles against about 1 s for the file (measured)."""
+    head = ["partival sph", "", f"{len(pts)} atoms", "2 atom types", ""]
+    head += [f"{a} {b} {c}lo {c}hi" for (a, b), c in zip(box, "xyz")]
+    head += ["", "Masses", "", f"1 {num(m)}", f"2 {num(m)}", "", "Atoms # sph", ""]
+    atoms = [f"{k + 1} {1 if k < nf else 2} {num(r)} 0 1 {num(x)} {num(y)} 0"
+             for k, ((x, y), r) in enumerate(zip(pts, rho))]
+    return "\n".join(head + atoms) + "\n"
+
+
+def _save_data(scene, text: str) -> Path:
+    """reports/lammps/<case>-<hash>.data (the hash of its text: scenes that differ only in their
+    overrides get their own file), or a temporary file when the reports folder is read-only."""
+    import hashlib
+    import tempfile
+    name = f"{scene.id}-{hashlib.sha1(text.encode()).hexdigest()[:10]}.data"
+    for folder in (REPORTS, Path(tempfile.gettempdir()) / "partival-lammps"):
+        try:
+            if not (folder / name).exists():
+                atomic_write(folder / name, text)
+            return folder / name
+        except OSError:
+            continue
+    raise EngineError(f"the LAMMPS data file {name} could not be written")
 
 
 def run(scene) -> Trajectory:
@@ -197,10 +223,12 @@ def _bench_in_child(cmds, warm, steps):
         lmp.close()
 
 
-def time_steps(scene, steps: int, warm: int = 10, timeout=1800) -> tuple[float, int, float]:
+def time_steps(scene, steps: int, warm: int = 10, timeout=1800, script=None) -> tuple[float, int, float]:
     """Wall seconds for `steps` LAMMPS steps of the scene after `warm` warm-up steps (setup
-    excluded), the fluid particle count and the CPU seconds of those steps; in a child process."""
+    excluded), the fluid particle count and the CPU seconds of those steps; in a child process.
+    script: build_script(scene) made once for repeats of one scene (it builds the reference's
+    state: 0.4 s at 1e5 particles)."""
     from .child import run_isolated
-    cmds, nf, *_ = build_script(scene)
+    cmds, nf, *_ = script or build_script(scene)
     wall, cpu = run_isolated(_bench_in_child, cmds, warm, steps, timeout=timeout)
     return wall, nf, cpu

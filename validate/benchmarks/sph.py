@@ -42,9 +42,14 @@ def _pysph(s):
     return out["run_s"], out["run_cpu_s"], out["steps"], len(d["xf"])
 
 
-def _lammps(s, steps):
-    from validate.adapters.lammps_sph import time_steps
-    wall, nf, cpu = time_steps(s, steps)
+def _lammps(s, steps, _scripts={}):
+    """One timed LAMMPS run; the script (and its data file) is built once per scene and kept."""
+    from validate.adapters.lammps_sph import build_script, time_steps
+    key = (s.geometry["dx"], steps)
+    if key not in _scripts:
+        _scripts.clear()
+        _scripts[key] = build_script(s)
+    wall, nf, cpu = time_steps(s, steps, script=_scripts[key])
     return wall, cpu, steps, nf
 
 
