@@ -115,5 +115,6 @@ def test_the_pair_list_is_kept_within_its_skin_and_rebuilt_beyond():
         x[7, 0] += shift * P.skin
         a, a_np = accel(x, v0), accel2(x, v0)
         assert P.rebuilds == rebuilds
+        assert P.kept is P.gws  # the force loop used the kernel gradients the continuity rate kept
         assert np.abs(a - a_np).max() < ROUND_OFF * np.abs(a_np).max()
         assert np.abs(S.rho - S2.rho).max() < ROUND_OFF * S2.rho.max()

@@ -52,6 +52,8 @@ def fused_codes(terms, path):
 class FastPairs:
     """The binned pair list of one step and the compiled loops over it."""
 
+    NONE = np.empty(0)  # no kept pair geometry
+
     def __init__(self, S, terms, path):
         self.codes, self.prm = fused_codes(terms, path)
         self.prm[K.SLOT["h"]], self.prm[K.SLOT["c0"]], self.prm[K.SLOT["rho0"]] = S.h, S.c0, S.rho0
@@ -79,18 +81,20 @@ class FastPairs:
 
     @classmethod
     def capacity_bytes(cls, n, r_cut_over_dx):
-        """Bytes of the pair arrays for n particles (resources(): 8 B a pair, two int32), with
-        the skin."""
-        return 8.0 * (cls.per_particle((1 + SKIN) * r_cut_over_dx) * n + 16)
+        """Bytes of the pair arrays for n particles (resources(): 16 B a pair, two int32 and the
+        kept float64 kernel gradient), with the skin."""
+        return 16.0 * (cls.per_particle((1 + SKIN) * r_cut_over_dx) * n + 16)
 
     def _alloc(self, cap):
         self.pt, self.wlist = np.empty(cap, np.int32), np.empty(cap, np.int32)
+        self.gws = np.empty(cap)  # (dW/dr)/r per pair, from the continuity rate to the force loop
 
     def neighbours(self, S):
         """The pair list (kept while no particle has moved half the skin; rebuilt by binning
         and one walk over the bins otherwise), the state gathered in its order, and the
         declared density sum (dens: sum m W, or the continuity rate) over it."""
         half = 0.5 * self.skin
+        self.kept = self.NONE  # no pair geometry kept for the force loop unless pair_density keeps it
         if self.x_ref is None or self.skin == 0.0 or K.max_move2(S.x, self.x_ref) >= half * half:
             self._rebuild(S)
             if self.skin == 0.0:  # the density was summed on the walk
@@ -99,7 +103,8 @@ class FastPairs:
         self.dens = np.zeros(S.n)
         if self.dcode:
             K.pair_density(self.offs, self.pt, self.xs, vs, self.ms, self.fl, self.periodic, self.hi - self.lo,
-                           self.cut, self.kcode, self.sigma, S.h, S.walls_in, self.dcode, self.dens)
+                           self.cut, self.kcode, self.sigma, S.h, S.walls_in, self.dcode, self.dens, self.gws)
+            self.kept = self.gws if self.dcode == 2 else self.NONE
         self.dens = self.unsort(self.dens)
 
     def _rebuild(self, S):
@@ -149,7 +154,7 @@ class FastPairs:
         As = K.take(o, S.A) if c["transport"] else np.zeros((1, 2, 2))
         R = np.where(p < 0, self.eps * np.abs(p) / rho ** 2, 0.0) if c["tcode"] else p
         self.loop(self.offs, self.pt, self.xs, self.fl, self.ms, rho, p, vv, q, R, self.prm,
-                  self.hi - self.lo, self.kcode, bool(self.periodic[0]), bool(self.periodic[1]), As, a, at)
+                  self.hi - self.lo, self.kcode, bool(self.periodic[0]), bool(self.periodic[1]), As, self.kept, a, at)
         K.put_add(o, a, S.a)
         if c["transport"]:
             K.put_add(o, at, S.at)

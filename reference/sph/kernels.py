@@ -253,33 +253,45 @@ def max_move2(x, x_ref):
 
 
 @njit(cache=True, error_model="numpy")
-def pair_density(offs, pt, xs, vs, ms, fl, periodic, length, rcut, kcode, sigma, h, walls_in, dcode, dens):
+def pair_density(offs, pt, xs, vs, ms, fl, periodic, length, rcut, kcode, sigma, h, walls_in, dcode, dens, gws):
     """The density sums of build_pairs (dcode 1: sum_t m_t W_st, eq. 10.10; 2: the continuity
     rate) over a kept pair list, whose pairs farther apart than rcut (the list's skin) are
-    skipped; same order of summation as build_pairs. xs, vs (N, 2), ms, fl (N,) in bin order."""
+    skipped; same order of summation as build_pairs. xs, vs (N, 2), ms, fl (N,) in bin order.
+    With dcode 2 and len(gws) = len(pt), gws[k] = (dW/dr) / r of each pair within rcut is kept
+    for the force loop of the same step (the same expression: it need not recompute the root
+    and the kernel; 8 B a pair)."""
     cut2, inv_h = rcut * rcut, 1.0 / h
     cw, cd = sigma / (h * h), sigma / (h * h * h)
     per0, per1, L0, L1 = periodic[0], periodic[1], length[0], length[1]
+    keep = dcode == 2 and gws.shape[0] == pt.shape[0]
     for s in range(offs.shape[0] - 1):
-        x0, x1, fs = xs[s, 0], xs[s, 1], fl[s]
+        x0, x1, fs, ms_ = xs[s, 0], xs[s, 1], fl[s], ms[s]
+        v0, v1 = vs[s, 0], vs[s, 1]
         acc = 0.0
         for k in range(offs[s], offs[s + 1]):
             t = pt[k]
-            if not (walls_in or (fs and fl[t])):
-                continue
             d0, d1 = _image(x0 - xs[t, 0], per0, L0), _image(x1 - xs[t, 1], per1, L1)
             r2 = d0 * d0 + d1 * d1
             if r2 >= cut2:
                 continue
             r = np.sqrt(r2)
             if dcode == 1:
+                if not (walls_in or (fs and fl[t])):
+                    continue
                 W = cw * _f(kcode, r * inv_h)
                 acc += ms[t] * W
-                dens[t] += ms[s] * W
+                dens[t] += ms_ * W
             elif r > 0:
-                proj = cd * _df(kcode, r * inv_h) / r * ((vs[s, 0] - vs[t, 0]) * d0 + (vs[s, 1] - vs[t, 1]) * d1)
+                gw = cd * _df(kcode, r * inv_h) / r
+                if keep:
+                    gws[k] = gw
+                if not (walls_in or (fs and fl[t])):
+                    continue
+                proj = gw * ((v0 - vs[t, 0]) * d0 + (v1 - vs[t, 1]) * d1)
                 acc += ms[t] * proj
-                dens[t] += ms[s] * proj
+                dens[t] += ms_ * proj
+            elif keep:
+                gws[k] = 0.0
         dens[s] += acc
 
 
@@ -334,29 +346,30 @@ def put_add(order, a, out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _pair_force(s, t, d0, d1, r2, g0, g1, W, rhos, vs, qs, Rs, pcode, vcode, tcode, h, c0, alpha, nu,
-                rho0, lcode, lscale, lH, tn, w_dx):
+def _pair_force(t, d0, d1, r2, g0, g1, W, rho_s, v0s, v1s, q_s, R_s, rhos, vs, qs, Rs, pcode, vcode, tcode, h, c0,
+                alpha, nu, rho0, lcode, lscale, lH, tn, w_dx):
     """(F0, F1) with a_s += m_t F, a_t -= m_s F: the symmetric pressure (qs = p / rho^2),
     Morris, Laplacian (10.11) and artificial viscosity, and the artificial stress (Rs);
-    d = x_s - x_t, r2 = |d|^2, g = grad_s W_st."""
+    d = x_s - x_t, r2 = |d|^2, g = grad_s W_st; rho_s, v0s, v1s, q_s, R_s: particle s's values
+    (loaded once per row of the list, not per pair)."""
     c = 0.0  # coefficient of grad W
     F0 = F1 = 0.0
     if pcode == P_SYMMETRIC:
-        c -= qs[s] + qs[t]
+        c -= q_s + qs[t]
     if vcode != 0:
-        v0, v1 = vs[s, 0] - vs[t, 0], vs[s, 1] - vs[t, 1]
+        v0, v1 = v0s - vs[t, 0], v1s - vs[t, 1]
         if vcode == V_MORRIS:
-            e = nu * (rhos[s] + rhos[t]) / (rhos[s] * rhos[t]) * (d0 * g0 + d1 * g1) / (r2 + 0.01 * h * h)
+            e = nu * (rho_s + rhos[t]) / (rho_s * rhos[t]) * (d0 * g0 + d1 * g1) / (r2 + 0.01 * h * h)
             F0, F1 = e * v0, e * v1
         elif vcode == V_LAPLACIAN:
-            e = nu * rho0 * _lap(lcode, lscale, lH, np.sqrt(r2)) / (rhos[s] * rhos[t])
+            e = nu * rho0 * _lap(lcode, lscale, lH, np.sqrt(r2)) / (rho_s * rhos[t])
             F0, F1 = -e * v0, -e * v1
         else:
             # approaching pairs only; min() instead of a branch on the sign (unpredictable)
             mu = h * min(v0 * d0 + v1 * d1, 0.0) / (r2 + 0.01 * h * h)
-            c += alpha * c0 * mu / (0.5 * (rhos[s] + rhos[t]))
+            c += alpha * c0 * mu / (0.5 * (rho_s + rhos[t]))
     if tcode:
-        c -= (Rs[s] + Rs[t]) * (W / w_dx) ** tn
+        c -= (R_s + Rs[t]) * (W / w_dx) ** tn
     return F0 + c * g0, F1 + c * g1
 
 
@@ -368,33 +381,36 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     one compile fewer per kernel and layout). Cached on disk per combination (numba's
     cache=True keys a closure by its values).
 
-    loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, a, at): a (N, 2) +=
+    loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, gws, a, at): a (N, 2) +=
     the pair accelerations of the pressure, viscosity, tensile, wall and transport terms;
     at (N, 2) += the background-pressure acceleration of the transport velocity (Adami, Hu &
     Adams 2013). Pairs of two walls are skipped; pairs with a wall take part in the SPH sums
     only if walls_in, and feel the wall force (wcode) when not. qs = p / rho^2 and Rs (the
     artificial stress R) per particle; all arrays in bin order; the geometry of each pair
     (x_s - x_t, W, dW/dr) is recomputed from xs; pairs beyond prm["cut"] (the skin of a kept
-    list) are skipped."""
+    list) are skipped. gws (P,): the (dW/dr)/r that pair_density kept this step (used unless
+    the artificial stress needs W too), or empty: recomputed."""
     volume = pcode == P_CHAPTER or pcode == P_ADAMI or transport
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
 
     @njit(cache=True, error_model="numpy")
-    def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, a, at):
+    def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, gws, a, at):
         h, c0, alpha, nu, rho0 = prm[0], prm[1], prm[2], prm[3], prm[4]
         lcode, lscale, lH, tn, w_dx = int(prm[5]), prm[6], prm[7], prm[9], prm[10]
         sigma, cut2 = prm[16], prm[17] * prm[17]
         inv_h, cw, cd = 1.0 / h, sigma / (h * h), sigma / (h * h * h)
         L0, L1 = length[0], length[1]
+        kept = gws.shape[0] == pt.shape[0]  # (dW/dr)/r of each pair from pair_density
         for s in range(offs.shape[0] - 1):
             a0 = a1 = 0.0
-            fs = fl[s]
+            fs, x0, x1, m_s = fl[s], xs[s, 0], xs[s, 1], ms[s]
+            rho_s, q_s, R_s, v0s, v1s = rhos[s], qs[s], Rs[s], vs[s, 0], vs[s, 1]
             for k in range(offs[s], offs[s + 1]):
                 t = pt[k]
                 ft = fl[t]
                 if not (fs or ft):
                     continue
-                d0, d1 = _image(xs[s, 0] - xs[t, 0], per0, L0), _image(xs[s, 1] - xs[t, 1], per1, L1)
+                d0, d1 = _image(x0 - xs[t, 0], per0, L0), _image(x1 - xs[t, 1], per1, L1)
                 r2 = d0 * d0 + d1 * d1
                 if r2 >= cut2:  # in the list's skin
                     continue
@@ -402,17 +418,20 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
                     if wcode:
                         _wall_force(s, t, d0, d1, r2, fl, prm, a)
                     continue
-                r = np.sqrt(r2)
-                gw = cd * _df(kcode, r * inv_h) / r if r > 0 else 0.0
+                if kept and not tcode:
+                    gw = gws[k]
+                else:
+                    r = np.sqrt(r2)
+                    gw = cd * _df(kcode, r * inv_h) / r if r > 0 else 0.0
                 g0, g1 = gw * d0, gw * d1
-                W = cw * _f(kcode, r * inv_h) if tcode else 0.0
+                W = cw * _f(kcode, np.sqrt(r2) * inv_h) if tcode else 0.0
                 if pair:
-                    F0, F1 = _pair_force(s, t, d0, d1, r2, g0, g1, W, rhos, vs, qs, Rs, pcode, vcode, tcode,
-                                         h, c0, alpha, nu, rho0, lcode, lscale, lH, tn, w_dx)
+                    F0, F1 = _pair_force(t, d0, d1, r2, g0, g1, W, rho_s, v0s, v1s, q_s, R_s, rhos, vs, qs, Rs,
+                                         pcode, vcode, tcode, h, c0, alpha, nu, rho0, lcode, lscale, lH, tn, w_dx)
                     a0 += ms[t] * F0
                     a1 += ms[t] * F1
-                    a[t, 0] -= ms[s] * F0
-                    a[t, 1] -= ms[s] * F1
+                    a[t, 0] -= m_s * F0
+                    a[t, 1] -= m_s * F1
                 if volume:
                     _volume_terms(s, t, g0, g1, ms, rhos, ps, prm, pcode, transport, As, a, at)
             a[s, 0] += a0
