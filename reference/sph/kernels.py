@@ -30,6 +30,12 @@ V_MORRIS, V_LAPLACIAN, V_ARTIFICIAL = 1, 2, 3
 PRM = ("h", "c0", "alpha", "nu", "rho0", "lap_code", "lap_scale", "lap_H", "eps", "tn", "w_dx",
        "D", "r0", "p1", "p2", "pb", "sigma", "cut")
 SLOT = {k: i for i, k in enumerate(PRM)}
+# LLVM flags of the force loop: reassociation (the sums and the pair coefficient may be
+# reordered), fused multiply-add, reciprocals, the sign of zero; not nnan/ninf, so a diverging
+# state still gives inf/NaN. 20-25 % off the loop at 1e5 particles (CPU time, A/B in one
+# process, docs/sph.md); the results move at round-off (1e-15 relative), within the 1e-11 of
+# tests/test_sph_fast.py. The density and walk loops gained nothing from them and stay exact.
+FORCE_FASTMATH = frozenset({"reassoc", "contract", "arcp", "nsz"})
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -393,7 +399,7 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     volume = pcode == P_CHAPTER or pcode == P_ADAMI or transport
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
 
-    @njit(cache=True, error_model="numpy")
+    @njit(cache=True, error_model="numpy", fastmath=set(FORCE_FASTMATH))
     def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, gws, a, at):
         h, c0, alpha, nu, rho0 = prm[0], prm[1], prm[2], prm[3], prm[4]
         lcode, lscale, lH, tn, w_dx = int(prm[5]), prm[6], prm[7], prm[9], prm[10]
