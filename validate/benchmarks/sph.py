@@ -3,7 +3,8 @@
 measured in one run on one thread each, their repeats interleaved (reference, PySPH, LAMMPS,
 reference, ...) so that a burst of load on the shared machine hits every engine alike.
 Stepping only: setup, code generation and the first neighbour build are excluded; the first
-repeat of each engine is a warm-up. Wall time (time.perf_counter) and CPU time
+repeat of each engine is a warm-up. LAMMPS reads its particles from one data file written once
+per size (the translator's read_data; a create_atoms per particle cost 74 s a run at 1e5). Wall time (time.perf_counter) and CPU time
 (time.process_time, in the engine's own process: what the engine costs when the machine is
 shared) are both reported; the scaling exponent alpha of the time per step ~ N^alpha is fitted
 between the two sizes."""
@@ -42,14 +43,18 @@ def _pysph(s):
     return out["run_s"], out["run_cpu_s"], out["steps"], len(d["xf"])
 
 
-def _lammps(s, steps, _scripts={}):
-    """One timed LAMMPS run; the script (and its data file) is built once per scene and kept."""
+_SCRIPT = {}  # (dx, steps) -> the LAMMPS script of the size being measured
+
+
+def _lammps(s, steps):
+    """One timed LAMMPS run; the script (and its data file) is built once per size and reused
+    by its repeats (building it builds the reference's state: 0.4 s at 1e5 particles)."""
     from validate.adapters.lammps_sph import build_script, time_steps
     key = (s.geometry["dx"], steps)
-    if key not in _scripts:
-        _scripts.clear()
-        _scripts[key] = build_script(s)
-    wall, nf, cpu = time_steps(s, steps, script=_scripts[key])
+    if key not in _SCRIPT:
+        _SCRIPT.clear()
+        _SCRIPT[key] = build_script(s)
+    wall, nf, cpu = time_steps(s, steps, script=_SCRIPT[key])
     return wall, cpu, steps, nf
 
 
