@@ -8,6 +8,7 @@ import pytest
 from reference import sph
 from reference.schema import SceneError
 from reference.sph import terms
+from reference.sph.fast import fluid_bin_order
 from validate import cases
 
 ROUND_OFF = 1e-11  # relative to the largest |a|, |rho|: the sums differ only in their order
@@ -118,3 +119,19 @@ def test_the_pair_list_is_kept_within_its_skin_and_rebuilt_beyond():
         assert P.kept is P.gws  # the force loop used the kernel gradients the continuity rate kept
         assert np.abs(a - a_np).max() < ROUND_OFF * np.abs(a_np).max()
         assert np.abs(S.rho - S2.rho).max() < ROUND_OFF * S2.rho.max()
+
+
+def test_the_state_stored_in_bin_order_is_sampled_in_the_layout_order():
+    """simulate() stores the fluid in the bin order of t = 0 (fast.fluid_bin_order) and maps
+    the samples back: the trajectory equals the numpy path's (stored in the layout's order)
+    particle by particle, to round-off, over a few steps."""
+    s = cases.load("sph.dam_break", quick=True)
+    dt = sph.resolve_dt(s)
+    s = s.override({"time.dt": dt, "time.t_end": 6 * dt, "time.samples": 3})
+    fast, slow = sph.simulate(s), sph.simulate(s.override({"time.kernel": "numpy"}))
+    S, _, x0, _, _ = sph.build(s)
+    perm = fluid_bin_order(S.fast, S, x0)
+    assert not np.array_equal(perm, np.arange(S.nf))  # the orders do differ
+    assert np.array_equal(fast.x[0], slow.x[0])
+    for a, b in [(fast.x, slow.x), (fast.v, slow.v), (fast.fields["rho"], slow.fields["rho"])]:
+        assert np.abs(a - b).max() < ROUND_OFF * np.abs(b).max()

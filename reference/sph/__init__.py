@@ -27,7 +27,7 @@ from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from .geometry import build_layout, counts
 from .smoothing import KERNELS
-from .fast import FastPairs
+from .fast import FastPairs, fluid_bin_order, reorder_fluid
 from .pairs import pairs
 from ..trajectory import Diverged, Trajectory
 
@@ -333,6 +333,11 @@ def simulate(scene) -> Trajectory:
         n_steps = max(1, math.ceil(tm["t_end"] / dt - 1e-9))
         per = max(1, n_steps // tm["samples"])
     S.dt = dt
+    back = slice(None)  # stored order -> the layout's order of the fluid, for the samples
+    if S.fast is not None:  # the state in the bin order of t = 0 (reference/sph/fast.py)
+        perm = fluid_bin_order(S.fast, S, x0)
+        x0, v0 = reorder_fluid(S, perm, x0, v0)
+        back = np.argsort(perm)
     setup = time.perf_counter() - t0
     t1, c1 = time.perf_counter(), time.process_time()
     c = start(x0, v0, accel, dt, tm["integrator"])
@@ -343,7 +348,7 @@ def simulate(scene) -> Trajectory:
 
     def sample(k, n, c):  # with a transport velocity c.v = v + dt/2 a~ (Adami et al. 2013), after step 0
         v = c.v - 0.5 * dt * S.at_prev if S.transport and k > 0 else c.v
-        xs[k], vs[k], rho[k], p[k] = c.x, v, S.rho[: S.nf], S.p[: S.nf]
+        xs[k], vs[k], rho[k], p[k] = c.x[back], v[back], S.rho[: S.nf][back], S.p[: S.nf][back]
 
     vlim = tm["max_mach"] * S.c0
 

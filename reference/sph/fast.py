@@ -49,6 +49,27 @@ def fused_codes(terms, path):
     return codes, prm
 
 
+def fluid_bin_order(P, S, x0):
+    """perm (Nf,): the fluid particles in the order of the pair walk's bins at t = 0. Stable (a
+    bin keeps its particles' relative order; the walls stay after the fluid), so the first pair
+    list and its sums are the same, bit for bit, with the state stored in this order; the
+    gathers into bin order then read the arrays nearly in sequence. At 1e5 particles in the
+    layout's row order they read at random: gather_walk 2.5-3.2 ms against 0.7 ms in sequence
+    with a cold cache (measured), and gather_forces, put, put_add alike, each step."""
+    b = Bins(np.vstack([x0, S.x[S.nf:]]), P.cut + P.skin, P.lo, P.hi, P.periodic)
+    o = b.order
+    return o[o < S.nf]
+
+
+def reorder_fluid(S, perm, *arrays):
+    """Put the fluid rows of every per-particle array of S ((N, ...), in place: terms that hold
+    one see the new order) and of `arrays` ((Nf, ...), copies) in the order perm."""
+    for a in vars(S).values():
+        if isinstance(a, np.ndarray) and a.ndim >= 1 and a.shape[0] == S.n:
+            a[: S.nf] = a[: S.nf][perm]
+    return [a[perm] for a in arrays]
+
+
 class FastPairs:
     """The binned pair list of one step and the compiled loops over it."""
 
