@@ -239,7 +239,8 @@ def preflight(scene) -> list[Limit]:
 
 def resources(scene) -> Resources:
     """Particles (fluid + wall) from the layout's counts; the pair list: compiled path, two
-    int32 and a float64 (the kept kernel gradient) a pair at 1.5x the lattice's pi ((1 + SKIN) r_cut/dx)^2 / 2 pairs a particle (FastPairs, with the skin);
+    int32 and a float64 (the kept kernel gradient) a pair at 1.5x the lattice's
+    pi ((1 + SKIN) r_cut/dx)^2 / 2 pairs a particle (FastPairs, with the skin);
     numpy path, ~12 float64 a pair plus the binned candidates (3 int64 each, ~2.9x the pairs);
     ~40 float64 a particle of state, bin-order copies and sums; kept samples of x, v, rho, p
     (6 float64 a fluid particle); steps t_end / dt."""

@@ -4,7 +4,8 @@ measured in one run on one thread each, their repeats interleaved (reference, Py
 reference, ...) so that a burst of load on the shared machine hits every engine alike.
 Stepping only: setup, code generation and the first neighbour build are excluded; the first
 repeat of each engine is a warm-up. LAMMPS reads its particles from one data file written once
-per size (the translator's read_data; a create_atoms per particle cost 74 s a run at 1e5). Wall time (time.perf_counter) and CPU time
+per size (the translator's read_data; a create_atoms per particle cost 74 s a run at 1e5).
+Wall time (time.perf_counter) and CPU time
 (time.process_time, in the engine's own process: what the engine costs when the machine is
 shared) are both reported; the scaling exponent alpha of the time per step ~ N^alpha is fitted
 between the two sizes."""
