@@ -115,7 +115,7 @@ class FastPairs:
         and one walk over the bins otherwise), the state gathered in its order, and the
         declared density sum (dens: sum m W, or the continuity rate) over it."""
         half = 0.5 * self.skin
-        self.kept = self.NONE  # no pair geometry kept for the force loop unless pair_density keeps it
+        self.kept = self.NONE  # no pair geometry kept for the force loop unless the density loop keeps it
         if self.x_ref is None or self.skin == 0.0 or K.max_move2(S.x, self.x_ref) >= half * half:
             self._rebuild(S)
             if self.skin == 0.0:  # the density was summed on the walk
@@ -123,8 +123,10 @@ class FastPairs:
         self.xs, vs, self.ms, self.fl = K.gather_walk(self.order, S.x, S.vv, S.m, S.is_fluid)
         self.dens = np.zeros(S.n)
         if self.dcode:
-            K.pair_density(self.offs, self.pt, self.xs, vs, self.ms, self.fl, self.periodic, self.hi - self.lo,
-                           self.cut, self.kcode, self.sigma, S.h, S.walls_in, self.dcode, self.dens, self.gws)
+            loop = K.density_loop(int(self.dcode), bool(S.walls_in), int(self.kcode), bool(self.periodic[0]),
+                                  bool(self.periodic[1]))
+            loop(self.offs, self.pt, self.xs, vs, self.ms, self.fl, self.hi - self.lo, self.cut, self.sigma, S.h,
+                 self.dens, self.gws)
             self.kept = self.gws if self.dcode == 2 else self.NONE
         self.dens = self.unsort(self.dens)
 

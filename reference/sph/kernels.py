@@ -4,7 +4,7 @@ The pair list: the particles are binned by the chapter's counting sort (section 
 reference.neighbors.Bins: bin side >= the listed cutoff); `build_pairs` walks each bin and
 the forward half of its 3 x 3 neighbourhood once and keeps the partner t of every pair
 (s, t), s < t, closer than the support plus a skin (without a skin it sums the declared
-density on the way; with one, `pair_density` does each step) (CSR rows `offs`,
+density on the way; with one, `density_loop` does each step) (CSR rows `offs`,
 int32: 4 bytes a pair, so the list of 1e5 pairs stays in the core's cache); the wall and
 force loops run over that list and recompute x_s - x_t, W and dW/dr from the positions, each
 term's arithmetic the same as its numpy statement in reference/sph/terms.py (equal to
@@ -258,47 +258,55 @@ def max_move2(x, x_ref):
     return out
 
 
-@njit(cache=True, error_model="numpy")
-def pair_density(offs, pt, xs, vs, ms, fl, periodic, length, rcut, kcode, sigma, h, walls_in, dcode, dens, gws):
-    """The density sums of build_pairs (dcode 1: sum_t m_t W_st, eq. 10.10; 2: the continuity
-    rate) over a kept pair list, whose pairs farther apart than rcut (the list's skin) are
-    skipped; same order of summation as build_pairs. xs, vs (N, 2), ms, fl (N,) in bin order.
-    With dcode 2 and len(gws) = len(pt), gws[k] = (dW/dr) / r of each pair within rcut is kept
-    for the force loop of the same step (the same expression: it need not recompute the root
-    and the kernel; 8 B a pair)."""
-    cut2, inv_h = rcut * rcut, 1.0 / h
-    cw, cd = sigma / (h * h), sigma / (h * h * h)
-    per0, per1, L0, L1 = periodic[0], periodic[1], length[0], length[1]
-    keep = dcode == 2 and gws.shape[0] == pt.shape[0]
-    for s in range(offs.shape[0] - 1):
-        x0, x1, fs, ms_ = xs[s, 0], xs[s, 1], fl[s], ms[s]
-        v0, v1 = vs[s, 0], vs[s, 1]
-        acc = 0.0
-        for k in range(offs[s], offs[s + 1]):
-            t = pt[k]
-            d0, d1 = _image(x0 - xs[t, 0], per0, L0), _image(x1 - xs[t, 1], per1, L1)
-            r2 = d0 * d0 + d1 * d1
-            if r2 >= cut2:
-                continue
-            r = np.sqrt(r2)
-            if dcode == 1:
-                if not (walls_in or (fs and fl[t])):
+@functools.lru_cache(maxsize=None)
+def density_loop(dcode, walls_in, kcode, per0, per1):
+    """The density sums of build_pairs over a kept pair list, compiled for one density model
+    (dcode 1: sum_t m_t W_st, eq. 10.10; 2: the continuity rate), wall treatment, kernel and
+    pair of periodic axes (compile-time constants: 23 % faster than the same loop over runtime
+    codes at 1e5 particles, an in-process A/B, docs/sph.md; cached on disk per combination).
+
+    loop(offs, pt, xs, vs, ms, fl, length, rcut, sigma, h, dens, gws): pairs farther apart than
+    rcut (the list's skin) are skipped; same order of summation as build_pairs. xs, vs (N, 2),
+    ms, fl (N,) in bin order. With dcode 2 and len(gws) = len(pt), gws[k] = (dW/dr) / r of each
+    pair within rcut is kept for the force loop of the same step (the same expression: it need
+    not recompute the root and the kernel; 8 B a pair)."""
+
+    @njit(cache=True, error_model="numpy")
+    def loop(offs, pt, xs, vs, ms, fl, length, rcut, sigma, h, dens, gws):
+        cut2, inv_h = rcut * rcut, 1.0 / h
+        cw, cd = sigma / (h * h), sigma / (h * h * h)
+        L0, L1 = length[0], length[1]
+        keep = dcode == 2 and gws.shape[0] == pt.shape[0]
+        for s in range(offs.shape[0] - 1):
+            x0, x1, fs, ms_ = xs[s, 0], xs[s, 1], fl[s], ms[s]
+            v0, v1 = vs[s, 0], vs[s, 1]
+            acc = 0.0
+            for k in range(offs[s], offs[s + 1]):
+                t = pt[k]
+                d0, d1 = _image(x0 - xs[t, 0], per0, L0), _image(x1 - xs[t, 1], per1, L1)
+                r2 = d0 * d0 + d1 * d1
+                if r2 >= cut2:
                     continue
-                W = cw * _f(kcode, r * inv_h)
-                acc += ms[t] * W
-                dens[t] += ms_ * W
-            elif r > 0:
-                gw = cd * _df(kcode, r * inv_h) / r
-                if keep:
-                    gws[k] = gw
-                if not (walls_in or (fs and fl[t])):
-                    continue
-                proj = gw * ((v0 - vs[t, 0]) * d0 + (v1 - vs[t, 1]) * d1)
-                acc += ms[t] * proj
-                dens[t] += ms_ * proj
-            elif keep:
-                gws[k] = 0.0
-        dens[s] += acc
+                r = np.sqrt(r2)
+                if dcode == 1:
+                    if not (walls_in or (fs and fl[t])):
+                        continue
+                    W = cw * _f(kcode, r * inv_h)
+                    acc += ms[t] * W
+                    dens[t] += ms_ * W
+                elif r > 0:
+                    gw = cd * _df(kcode, r * inv_h) / r
+                    if keep:
+                        gws[k] = gw
+                    if not (walls_in or (fs and fl[t])):
+                        continue
+                    proj = gw * ((v0 - vs[t, 0]) * d0 + (v1 - vs[t, 1]) * d1)
+                    acc += ms[t] * proj
+                    dens[t] += ms_ * proj
+                elif keep:
+                    gws[k] = 0.0
+            dens[s] += acc
+    return loop
 
 
 @njit(cache=True, error_model="numpy")
@@ -394,7 +402,7 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     only if walls_in, and feel the wall force (wcode) when not. qs = p / rho^2 and Rs (the
     artificial stress R) per particle; all arrays in bin order; the geometry of each pair
     (x_s - x_t, W, dW/dr) is recomputed from xs; pairs beyond prm["cut"] (the skin of a kept
-    list) are skipped. gws (P,): the (dW/dr)/r that pair_density kept this step (used unless
+    list) are skipped. gws (P,): the (dW/dr)/r that the density loop kept this step (used unless
     the artificial stress needs W too), or empty: recomputed."""
     volume = pcode == P_CHAPTER or pcode == P_ADAMI or transport
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
@@ -406,7 +414,7 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
         sigma, cut2 = prm[16], prm[17] * prm[17]
         inv_h, cw, cd = 1.0 / h, sigma / (h * h), sigma / (h * h * h)
         L0, L1 = length[0], length[1]
-        kept = gws.shape[0] == pt.shape[0]  # (dW/dr)/r of each pair from pair_density
+        kept = gws.shape[0] == pt.shape[0]  # (dW/dr)/r of each pair from the density loop
         for s in range(offs.shape[0] - 1):
             a0 = a1 = 0.0
             fs, x0, x1, m_s = fl[s], xs[s, 0], xs[s, 1], ms[s]
