@@ -172,7 +172,7 @@ def mlups(quick: bool) -> dict:
     for size in sizes:
         for t in thread_counts:
             ref, peer = {}, {}
-            for _ in range(2):  # two rounds of (reference, lbmpy), pooled
+            for _ in range(1 if quick else 2):  # two rounds of (reference, lbmpy), pooled
                 for v in ["numba-periodic", "numba-periodic, unpadded", "numba-general"] + (
                         ["numpy"] if t == 1 and size == min(sizes) else []):
                     work, times = reference_times(size, t, v, repeats)
@@ -206,7 +206,7 @@ def mlups(quick: bool) -> dict:
     notes.append("storage of the numba kernels: planes padded to " + ", ".join(
         f"{n}^2 -> {layout(n, n)[0]} x {layout(n, n)[1]}" for n in sizes) + " (reference.lbm.kernels.layout: "
                  "each of a step's 18 memory streams in its own L1 set; docs/lbm.md)")
-    notes.append("mlups: median over two alternating rounds of repeats; best_mlups: the fastest repeat; "
+    notes.append(f"mlups: median over {'one round' if quick else 'two alternating rounds'} of repeats; best_mlups: the fastest repeat; "
                  "cpu_mlups: cells x steps x threads / median CPU seconds (what the kernel does per core it is "
                  "given on a shared machine); of_roofline and vs_best_lbmpy use the wall medians, "
                  "vs_best_lbmpy_cpu the CPU ones.")
