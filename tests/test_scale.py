@@ -134,3 +134,20 @@ def test_ctrl_c_stops_the_report_and_keeps_every_finished_result(tmp_path):
     again = report(tmp_path, store)
     assert again.returncode == 0, again.stderr
     assert f"{done}: pass" in again.stderr and "from the store" in again.stderr
+
+
+def test_stability_probe_keys_do_not_depend_on_the_last_bits_of_the_theory(monkeypatch):
+    """A theory from an iterative eigen-solver differs in its last bits between processes; the
+    bisection's probes (and so their content keys) must not, or an unchanged rerun re-runs them."""
+    from validate import cases, stability
+    from validate.cache import unit_key
+    scene = cases.load("mass_spring.chain", quick=True)
+    assert scene.stability
+    true = stability.theory_of
+    keys = []
+    for wobble in (1.0, 1.0 + 3e-16, 1.0 - 4e-16):
+        monkeypatch.setattr(stability, "theory_of", lambda st, b, i, w=wobble: true(st, b, i) * w)
+        plan = stability._study_plan(scene, "reference", 0, scene.stability[0],
+                                     lambda kind, s, engines, spec, **p: unit_key(kind, s, engines, spec, **p))
+        keys.append([t.key for t in next(plan)])
+    assert keys[0] == keys[1] == keys[2] and len(set(keys[0])) == 2
