@@ -136,18 +136,14 @@ def test_ctrl_c_stops_the_report_and_keeps_every_finished_result(tmp_path):
     assert f"{done}: pass" in again.stderr and "from the store" in again.stderr
 
 
-def test_stability_probe_keys_do_not_depend_on_the_last_bits_of_the_theory(monkeypatch):
-    """A theory from an iterative eigen-solver differs in its last bits between processes; the
-    bisection's probes (and so their content keys) must not, or an unchanged rerun re-runs them."""
-    from validate import cases, stability
-    from validate.cache import unit_key
-    scene = cases.load("mass_spring.chain", quick=True)
-    assert scene.stability
-    true = stability.theory_of
-    keys = []
-    for wobble in (1.0, 1.0 + 3e-16, 1.0 - 4e-16):
-        monkeypatch.setattr(stability, "theory_of", lambda st, b, i, w=wobble: true(st, b, i) * w)
-        plan = stability._study_plan(scene, "reference", 0, scene.stability[0],
-                                     lambda kind, s, engines, spec, **p: unit_key(kind, s, engines, spec, **p))
-        keys.append([t.key for t in next(plan)])
-    assert keys[0] == keys[1] == keys[2] and len(set(keys[0])) == 2
+def test_stability_theories_from_eigen_solvers_repeat_bit_for_bit_across_processes():
+    """The bisection's probes are placed from the theory: when it came from ARPACK's random
+    start vector it differed between processes (~1e-7), so did every probe and its content key,
+    and an unchanged rerun re-ran the study (beam.dynamics, dem.drop_hard)."""
+    code = ("from validate import cases; from validate.stability import theory_of\n"
+            "for cid in ('beam.dynamics', 'dem.drop_hard'):\n"
+            "    s = cases.load(cid); st = s.stability[0]\n"
+            "    print(repr(float(theory_of(st, s.override(dict(st['set'])), 0))))")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout
+            for _ in range(2)]
+    assert runs[0] == runs[1] and len(runs[0].split()) == 2, runs

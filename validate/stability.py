@@ -57,9 +57,7 @@ def _study_plan(scene, engine, i, study, key):
     if reason:
         return dict(case=scene.id, engine=engine, name=name, status="n/a", reason=reason)
     theory = theory_of(study, base, i)
-    # the bracket to 12 digits: a theory from an iterative eigen-solver (random start vector)
-    # differs in its last bits between processes, and the probes' content keys must not
-    lo, hi = (float(f"{b * theory:.12g}") for b in study["bracket"])
+    lo, hi = (b * theory for b in study["bracket"])
     ends = [base.override({study["parameter"]: v}) for v in (lo, hi)]
     for s in ends:  # the bracket's ends bound what the bisection will ask for
         check_resources(s, resources(s))

@@ -144,8 +144,9 @@ def direct(lat) -> tuple[np.ndarray, float]:
 def omega_range(lat, m: float) -> tuple[float, float]:
     """(w_1, w_max), rad/s: lowest and highest angular frequency of the supported network."""
     Kff, _ = _reduced(lat)
-    wmax2 = eigsh(Kff, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0]
-    w12 = eigsh(Kff, k=1, sigma=0, which="LM", return_eigenvectors=False)[0]
+    v0 = np.random.default_rng(0).standard_normal(Kff.shape[0])  # reproducible (ARPACK's is random)
+    wmax2 = eigsh(Kff, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0]
+    w12 = eigsh(Kff, k=1, sigma=0, which="LM", return_eigenvectors=False, v0=v0)[0]
     return float(np.sqrt(max(w12, 0) / m)), float(np.sqrt(wmax2 / m))
 
 

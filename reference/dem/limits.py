@@ -91,7 +91,10 @@ def bond_omega(s: System, bond) -> float:
     K = Minv @ (bond.k * (A.T @ A)) @ Minv
     if K.shape[0] <= 12:
         return float(np.sqrt(max(np.linalg.eigvalsh(K.toarray()).max(), 0.0)))
-    return float(np.sqrt(max(eigsh(K, k=1, which="LA", return_eigenvectors=False, tol=1e-6)[0], 0.0)))
+    # a fixed start vector: ARPACK's random one makes the limit differ run to run at ~1e-7,
+    # and with it every stability probe placed from it (and the probes' content keys)
+    v0 = np.random.default_rng(0).standard_normal(K.shape[0])
+    return float(np.sqrt(max(eigsh(K, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0], 0.0)))
 
 
 def modes(scene):
