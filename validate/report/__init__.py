@@ -352,11 +352,11 @@ def _change(store, row, run_id):
     return ""
 
 
-def _figure(draw, png: Path, *what):
-    """draw() a figure unless the same one (drawn from the same rows by the same code) is
-    already there: a key file beside the PNG names what it was drawn from."""
+def _figure(draw, png: Path, *what, code=("validate.report.figures",)):
+    """draw() a figure unless the same one (drawn from the same rows by the same code: the
+    modules `code`) is already there: a key file beside the PNG names what it was drawn from."""
     from .. import cache
-    key = cache.digest(dict(what=what, code=cache.code_hash(("validate.report.figures",))))
+    key = cache.digest(dict(what=what, code=cache.code_hash(tuple(code))))
     mark = png.with_name(f".{png.name}.key")
     if png.is_file() and mark.is_file() and mark.read_text() == key:
         return

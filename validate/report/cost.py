@@ -19,6 +19,13 @@ from ..cost.rank import collect, table
 from ..results import atomic_write
 from .cost_figures import cost_figure, scan_figure
 
+FIGURE_CODE = ("validate.report.cost_figures",)  # what the pages' figures are drawn by
+
+
+def _figure(draw, png, *what, code):
+    from . import _figure as cached  # drawn again only when its rows or its code changed
+    cached(draw, png, *what, code=code)
+
 
 def measure(quick: bool, store, session=None) -> list[dict]:
     """Every problem's routes (fresh measurements; heavy routes only from the store) and the
@@ -184,7 +191,7 @@ def problem_page(out, problem, rows, env_footer, stab=()):
     """Write reports/cost/<problem>.html; returns the cheapest-route table (DataFrame)."""
     t = table(problem, rows, TOLERANCES[-1])
     png = out / "cost" / f"{problem.name}.png"
-    cost_figure(problem, t, png)
+    _figure(lambda: cost_figure(problem, t, png), png, "cost", repr(problem), t, code=FIGURE_CODE)
     best = cheapest_rows(problem, rows)
     atomic_write(out / "tables" / f"cost-{problem.name}.csv", best.to_csv(index=False))
     loads = [p["load"] for r in t for p in r.get("points") or [] if p.get("load") is not None]
@@ -261,7 +268,8 @@ def claim_section(out, problem, rows, stab) -> list[str]:
     body += [f"<p>{html.escape(line)}</p>" for line in v["lines"]]
     if scans:
         png = out / "cost" / "claim-scans.png"
-        scan_figure(scans, png, "Usable region on the same channel (10 across): bounded and error < 10 %")
+        title = "Usable region on the same channel (10 across): bounded and error < 10 %"
+        _figure(lambda: scan_figure(scans, png, title), png, "scans", scans, title, code=FIGURE_CODE)
         body.append(f"<img src='{png.name}' alt='robustness scans'>")
         body.append(_html_table(pd.DataFrame([dict(scan=r["xlabel"], route=r["route"], x=r["x"],
                                                     usable=r["stable"], error=r["metric"],
