@@ -18,6 +18,12 @@ ROOT = Path(__file__).resolve().parent.parent
 BUDGET = {"PARTIVAL_MEMORY_BUDGET": "1G"}
 
 
+def _sigint_default():
+    """In the child: Ctrl-C as on a terminal (a background launcher, `cmd &` in a script,
+    leaves SIGINT ignored, and the child would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(*args, env=None, store=None, timeout=300):
     e = dict(os.environ, **BUDGET, **(env or {}))
     cmd = [sys.executable, "-m", "validate", *args]
@@ -172,7 +178,8 @@ def test_ctrl_c_keeps_the_finished_rows(tmp_path):
     e = dict(os.environ, **BUDGET)
     p = subprocess.Popen([sys.executable, "-m", "validate", "run", "mass_spring.harmonic", "mass_spring.harmonic_energy",
                           "--json", "--store", str(store)], cwd=ROOT, env=e, stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_sigint_default)
     first = p.stdout.readline()  # the first case finished
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)

@@ -113,17 +113,19 @@ def test_timed_lane_one_task_at_a_time_beside_the_ordinary_work():
         pool.shutdown()
     ordinary, timed = out[0].get(), out[1].get()
 
-    def most_at_once(spans):
+    def most_at_once(spans, until=float("inf")):
         edges = sorted([(a, 1) for a, _, _ in spans] + [(b, -1) for _, b, _ in spans])
         n = best = 0
-        for _, d in edges:
+        for t, d in edges:
             n += d
-            best = max(best, n)
+            if t < until:
+                best = max(best, n)
         return best
 
-    assert most_at_once(timed) == 1  # never two timed tasks at once
-    assert most_at_once(ordinary) <= 2  # one of the three workers kept for the timed lane
     t_first, t_last = min(a for a, _, _ in timed), max(b for _, b, _ in timed)
+    assert most_at_once(timed) == 1  # never two timed tasks at once
+    # while timed work remains, one of the three workers is kept for it (after: all three)
+    assert most_at_once(ordinary, until=t_last) <= 2
     assert any(a < t_last and b > t_first for a, b, _ in ordinary)  # they did run beside each other
     serial = drive([plan(span, range(2)), plan(span, range(2))], Inline(), lanes=[0, 1])
     assert [len(o.get()) for o in serial] == [2, 2]

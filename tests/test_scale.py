@@ -23,6 +23,12 @@ class Done:
         self.returncode, self.stderr = returncode, stderr
 
 
+def _sigint_default():
+    """In the child: Ctrl-C as on a terminal (a background launcher, `cmd &` in a script,
+    leaves SIGINT ignored, and the child would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def report(tmp, store, *args, cases=CASES):
     """`partival report ARGS` on the given cases, in this process (its stderr captured)."""
     import contextlib
@@ -114,7 +120,8 @@ def test_ctrl_c_stops_the_report_and_keeps_every_finished_result(tmp_path):
     e = dict(os.environ, PARTIVAL_CASES=str(CASES))
     p = subprocess.Popen([sys.executable, "-m", "validate", "report", "--out", str(tmp_path / "out"),
                           "--store", str(store), "--case", IDS[0], "--case", IDS[1], "-j", "2"],
-                         cwd=ROOT, env=e, stderr=subprocess.PIPE, text=True)
+                         cwd=ROOT, env=e, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_sigint_default)
     lines = []
     while True:  # the first case finished
         lines.append(p.stderr.readline())

@@ -336,11 +336,10 @@ class _Driver:
 
     def _fill(self, todo):
         while True:
-            if self.suspects:
-                if self.inflight:
-                    break
-                self._submit(*self.suspects.popleft(), tries=1)
-                continue
+            if self.suspects:  # a task suspected of killing its worker runs alone
+                if not self.inflight:
+                    self._submit(*self.suspects.popleft(), tries=1)
+                break
             timed = sum(1 for n, *_ in self.inflight.values() if n.lane == 1)
             ordinary = len(self.inflight) - timed
             # while timed work remains, one worker is kept for it
@@ -360,7 +359,9 @@ class _Driver:
         args = task.args if self.inline else portable(task.args)
         try:
             f = self.pool.submit(execute, task.fn, args, {**self.env, **task.env})
-        except BrokenProcessPool:
+        except (BrokenProcessPool, OSError):
+            # OSError: a worker died and the pool closed its queues before it marked itself
+            # broken (the replacement worker cannot be started): the same as broken
             self.pool.restart()
             f = self.pool.submit(execute, task.fn, args, {**self.env, **task.env})
         self.inflight[f] = (node, slot, task, time.monotonic(), tries)
