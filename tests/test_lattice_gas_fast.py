@@ -22,9 +22,14 @@ CONFIGS = [
 
 @pytest.mark.parametrize("cfg", CONFIGS, ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()))
 def test_bitsliced_equals_lookup_table(cfg):
-    sc = make(nx=128, ny=16, steps=120, **cfg)
+    same_as_lookup_table(make(nx=128, ny=16, steps=120, **cfg), "bitsliced")
+
+
+def same_as_lookup_table(sc, implementation):
+    """The numpy look-up table and `implementation` on scene sc: the same final states, per-row
+    link counts and row momenta, bit for bit."""
     a = lg.simulate(sc)
-    b = lg.simulate(sc.override({"time.implementation": "bitsliced"}))
+    b = lg.simulate(sc.override({"time.implementation": implementation}))
     assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
     assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
     assert np.array_equal(a.fields["row_mx"], b.fields["row_mx"])
@@ -119,9 +124,4 @@ COMPILED = CONFIGS + [
 def test_compiled_lookup_table_equals_numpy_lookup_table(cfg):
     """The compiled table engine (reference.lattice_gas.lutkernel) against the numpy one, every
     model including FHP-III (which the bit-sliced engine lacks), walls, forcing, chirality."""
-    sc = make(nx=128, ny=16, steps=120, **cfg)
-    a = lg.simulate(sc)
-    b = lg.simulate(sc.override({"time.implementation": "lut_compiled"}))
-    assert np.array_equal(a.fields["cells"], b.fields["cells"]), "final states differ"
-    assert np.array_equal(a.fields["acc_counts"], b.fields["acc_counts"]), "accumulated counts differ"
-    assert np.array_equal(a.fields["row_mx"], b.fields["row_mx"])
+    same_as_lookup_table(make(nx=128, ny=16, steps=120, **cfg), "lut_compiled")
