@@ -14,7 +14,6 @@ import platform
 import statistics
 import time
 
-import numpy as np
 
 from reference import peridynamics as pd
 from reference.scene import from_dict

@@ -171,7 +171,7 @@ def _ordered(ids, done, timed) -> list[dict]:
 _BAR = {"bar": None}  # the progress bar of the phases now running (lines are written above it)
 
 
-def _say(line, tty=None):
+def _say(line):
     bar = _BAR["bar"]
     if bar is not None and not bar.disable:
         bar.write(line)
@@ -183,8 +183,8 @@ class Phase:
     """Plans with their on_done(i, outcome); lane 1: timed (one task at a time); alone: run
     with every other worker idle (a benchmark on several cores)."""
 
-    def __init__(self, desc, plans, on_done, lane=0, alone=False):
-        self.desc, self.plans, self.on_done, self.lane, self.alone = desc, plans, on_done, lane, alone
+    def __init__(self, plans, on_done, lane=0, alone=False):
+        self.plans, self.on_done, self.lane, self.alone = plans, on_done, lane, alone
 
 
 def run_phases(session, phases, beside: bool):
@@ -193,9 +193,10 @@ def run_phases(session, phases, beside: bool):
     phases that run alone. Otherwise one phase after another, the timed ones one task at a time
     with the other workers idle."""
     tty = sys.stderr.isatty()
-    together = beside and session.pool.workers >= 2
-    groups = ([[p for p in phases if not p.alone]] + [[p] for p in phases if p.alone]) if together \
-        else [[p] for p in phases]
+    if beside and session.pool.workers >= 2:
+        groups = [[p for p in phases if not p.alone], [p for p in phases if p.alone]]
+    else:
+        groups = [[p for p in phases if p.lane == 0], [p for p in phases if p.lane == 1]]
     for group in groups:
         group = [p for p in group if p.plans]
         if not group:
@@ -205,7 +206,10 @@ def run_phases(session, phases, beside: bool):
             plans += p.plans
             lanes += [p.lane] * len(p.plans)
             owner += [(p, i) for i in range(len(p.plans))]
-        bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc="; ".join(p.desc for p in group))
+        timed = all(p.lane == 1 for p in group)
+        desc = ("timed runs (one at a time)" if timed else "checks, studies, pictures"
+                + ("; timed runs beside" if any(p.lane for p in group) else ""))
+        bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc=desc)
         _BAR["bar"] = bar
 
         def new(task):
@@ -217,8 +221,8 @@ def run_phases(session, phases, beside: bool):
             p.on_done(i, outcome)
 
         try:
-            session.drive(plans, timing=len(group) == 1 and group[0].lane == 1, on_done=done, on_new=new,
-                          on_task=lambda task, res: bar.update(1), lanes=lanes if len(group) > 1 else None)
+            session.drive(plans, timing=timed, on_done=done, on_new=new,
+                          on_task=lambda task, res: bar.update(1), lanes=None if timed else lanes)
         finally:
             bar.close()
             _BAR["bar"] = None
@@ -249,7 +253,7 @@ def _correctness(session, ids, scenes, done, out) -> Phase:
         _say(f"[{count['n']}/{len(ids)}] {cid}: {'pass' if ok else 'FAIL'} "
              f"(at {time.perf_counter() - t0:.1f} s{', from the store' if reused else ''})")
 
-    return Phase("checks, studies, pictures", [case_plan(scenes[cid], session, out) for cid in order], finished)
+    return Phase([case_plan(scenes[cid], session, out) for cid in order], finished)
 
 
 def _bench_names():
@@ -272,8 +276,6 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
         timed[wp[i]] = outcome.get()
 
     def bench_done(name):
-        t0 = time.perf_counter()
-
         def finished(_, outcome):
             res = outcome.get()
             row = res["value"] if res["ok"] else dict(
@@ -283,14 +285,13 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
                 if k in res:
                     row[k] = res[k]
             bench.append(row)
-            took = res.get("value", {}).get("bench_s") if res["ok"] else None
-            _say(f"[bench] {name}: {row['status']} ({'from the store' if res.get('reused') else f'{took or time.perf_counter() - t0:.1f} s'})")
+            took = "from the store" if res.get("reused") else f"{res.get('wall_s', 0.0):.1f} s"
+            _say(f"[bench] {name}: {row['status']} ({took})")
         return finished
 
     alone = {n for n in names if getattr(BENCHMARKS.get_fn(n), "alone", False)}
-    phases = [Phase("work-precision (timed)", [timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
-    phases += [Phase(f"bench {n} (timed)", [one(bench_task(n, quick, session))], bench_done(n), lane=1,
-                     alone=n in alone) for n in names]
+    phases = [Phase([timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
+    phases += [Phase([one(bench_task(n, quick, session))], bench_done(n), lane=1, alone=n in alone) for n in names]
     return phases
 
 

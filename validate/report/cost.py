@@ -9,7 +9,6 @@ from __future__ import annotations
 import html
 import os
 import sys
-import time
 
 import pandas as pd
 
@@ -46,7 +45,6 @@ def phase(quick: bool, store, session, rows: list):
     """The report's phase (validate.report.Phase, timed) that appends the measured rows to rows."""
     from . import Phase
     tasks = cost_tasks(quick, session)
-    t0 = [time.perf_counter()]
 
     def one(task):
         res = yield [task]
@@ -55,16 +53,15 @@ def phase(quick: bool, store, session, rows: list):
     def done(i, outcome):
         res, task = outcome.get(), tasks[i]
         n = len(res["value"]) if res["ok"] else "no"
-        took = "from the store" if res.get("reused") else f"{res.get('wall_s') or time.perf_counter() - t0[0]:.1f} s"
+        took = "from the store" if res.get("reused") else f"{res.get('wall_s', 0.0):.1f} s"
         print(f"[cost] {task.label[5:]}: {n} rows ({took})", file=sys.stderr, flush=True)
-        t0[0] = time.perf_counter()
         if not res["ok"]:  # a broken problem is reported on its page, the report goes on
             rows.append(dict(kind="cost", problem=task.args[0], route=None, status="error",
                              reason=f"{res['error']['type']}: {res['error']['message']}"))
             return
         rows.extend(dict(r, reused=res.get("reused", False), revision=res.get("revision")) for r in res["value"])
 
-    return Phase("cost pages (timed)", [one(t) for t in tasks], done, lane=1)
+    return Phase([one(t) for t in tasks], done, lane=1)
 
 
 def finish(rows: list, quick: bool, store) -> list[dict]:
