@@ -64,7 +64,7 @@ WORKPRECISION = {
     "parameter": Field("str", doc="dotted key swept"),
     "values": Field("floats", doc="values of the parameter"),
     "quantity": Field("str", doc="error observable"),
-    "repeats": Field("int", 3, "timed repeats (after one warm-up run per engine and case in a process, at the first value)", low=0, low_inclusive=False),
+    "repeats": Field("int", 3, "timed repeats (after one warm-up run per series in a process, at its first value)", low=0, low_inclusive=False),
     "series": Field("tables", [{"label": "", "set": {}}], "curves: label and dotted overrides"),
     "engines": Field("strs", None, "engines to time; default the case's engines"),
     "against": Field("str", None, "engine whose run of the same scene a two-run observable compares with"),

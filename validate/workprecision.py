@@ -1,8 +1,9 @@
 """Work-precision ("what accuracy costs in time"): error against wall time, every engine.
 
 Per engine, series and point: `repeats` timed runs (time.perf_counter); median and min of the
-whole run, and the engine's own setup and stepping times. Before the first timed run of an engine
-on a case in a process, one warm-up run at the series' first value (the values are listed
+whole run, and the engine's own setup and stepping times. Before the first timed run of a series
+(an engine on a case, one set of overrides: a model of its own may compile code of its own) in a
+process, one warm-up run at the series' first value (the values are listed
 cheapest first: the coarsest grid, the largest step, the shortest run), so that compiling and
 loading code is never timed and a long point does not pay for its own untimed twin. Every point is
 vetted (resources, pre-flight) before the first runs; the timed runs reuse that verdict, so the
@@ -22,15 +23,15 @@ from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
 
 
-_WARM = set()  # (engine, case) warmed up in this process
+_WARM = set()  # (engine, case, series) warmed up in this process
 
 
 def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) -> dict:
     """One work-precision point (a task): a warm-up (on `warm`, the cheapest point of the
-    series, once per engine and case in this process), `repeats` timed runs, the judge's run."""
-    if (engine, s.id) not in _WARM:
+    series, once per series in this process), `repeats` timed runs, the judge's run."""
+    if (engine, s.id, label) not in _WARM:
         simulate(warm or s, engine, unsafe, fresh=True)
-        _WARM.add((engine, s.id))
+        _WARM.add((engine, s.id, label))
     walls, setups, runs = [], [], []
     for _ in range(wp["repeats"]):
         t0 = time.perf_counter()
