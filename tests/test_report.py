@@ -47,3 +47,22 @@ def test_measurements_of_an_engine_that_is_not_installed_are_n_a(monkeypatch):
     assert rows[0] == dict(case=s.id, engine="absent", series=None, status="n/a", reason="not installed here")
     assert all("median_s" in r for r in rows[1:])
     assert {r["status"] for r in converge(s, "absent")} == {"n/a"}
+
+
+def test_workprecision_warms_up_once_per_series_on_its_cheapest_point(monkeypatch):
+    """One untimed run per series (its first value) before its timed runs, none per point."""
+    from validate import cases
+    from validate import workprecision as wpm
+
+    s = cases.load("mass_spring.harmonic", quick=True)
+    wp = s.workprecision
+    assert len(wp["series"]) >= 2
+    calls, real = [], wpm.simulate
+    monkeypatch.setattr(wpm, "_WARM", set())
+    monkeypatch.setattr(wpm, "simulate", lambda sc, *a, **k: calls.append(sc) or real(sc, *a, **k))
+    rows = wpm.workprecision(s, engines=["reference"])
+    n_series, n_values = len(wp["series"]), len(wp["values"])
+    assert len(rows) == n_series * n_values
+    assert len(calls) == n_series * (1 + n_values * wp["repeats"])
+    first = [c for c in calls if c.time["dt"] == wp["values"][0]]
+    assert len(first) == n_series * (1 + wp["repeats"])  # each series' warm-up is at its first value
