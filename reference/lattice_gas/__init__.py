@@ -117,6 +117,9 @@ class System:
         self.moving = walls.moving if walls else np.zeros(self.shape, bool)
         self.wall_digits = walls.wall_digits if walls else ()
         self.force_digits = by["forcing"].force_digits if "forcing" in by else ()
+        # the digits as the compiled engines take them (never empty: their count says how many)
+        self.fdig = np.array(self.force_digits or (0,), np.int64)
+        self.wdig = np.array(self.wall_digits or (0,), np.int64)
         self.bounce = R.bounce_back_table(self.lat)
         self.drive = R.drive_table(self.lat)
         self.force = R.force_table(self.lat)
@@ -155,10 +158,10 @@ def collide(system, cells, seed, t):
     if system.solid.any():
         out = np.where(system.solid, system.bounce[cells], out)
     if system.force_digits:
-        b = R.unpack_bits(R.bernoulli_words(seed, t, 1, system.counters, system.force_digits), nx).astype(bool)
+        b = R.unpack_bits(R.bernoulli_words(seed, t, R.FORCE_STREAM, system.counters, system.force_digits), nx).astype(bool)
         out = np.where(b & ~system.solid, system.force[out], out)
     if system.wall_digits:
-        b = R.unpack_bits(R.bernoulli_words(seed, t, 17, system.counters, system.wall_digits), nx).astype(bool)
+        b = R.unpack_bits(R.bernoulli_words(seed, t, R.WALL_STREAM, system.counters, system.wall_digits), nx).astype(bool)
         out = np.where(b & system.moving, system.drive[out], out)
     return out
 
@@ -207,11 +210,9 @@ class CompiledLutEngine(LutEngine):
         s, lat = self.s, self.s.lat
         acc = counts is not None
         c = counts if acc else np.zeros((2, lat.nbits, s.shape[0]), np.int64)
-        fd = np.array(s.force_digits or (0,), np.int64)
-        wd = np.array(s.wall_digits or (0,), np.int64)
         self.cells = K.advance(
             self.cells, t0, n, self.seed, s.table.reshape(-1), lat.nbits, s.chirality != "alternating",
-            s.counters, s.solid, s.moving, s.bounce, s.force, s.drive, fd, len(s.force_digits), wd,
+            s.counters, s.solid, s.moving, s.bounce, s.force, s.drive, s.fdig, len(s.force_digits), s.wdig,
             len(s.wall_digits), np.asarray(lat.dx, np.int64), np.asarray(lat.dy, np.int64), acc, c)
 
 
@@ -233,8 +234,6 @@ class BitEngine:
         self.a = B.to_storage(B.pack(cells, lat.nbits) if planes is None else planes, self.nblk)
         self.b = self.a.copy()
         self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
-        self.fd = np.array(system.force_digits or (0,), np.int64)
-        self.wd = np.array(system.wall_digits or (0,), np.int64)
         self.offs, self.dxs = B.pull_layout(lat, ny)
         # rows the flat vectorised loop may take: no solid site, and no moving one if it drives
         special = (system.solid | (system.moving & bool(system.wall_digits))).any(1)
@@ -248,7 +247,7 @@ class BitEngine:
         c = counts if acc else np.zeros((2, self.s.lat.nbits, self.s.shape[0]), np.int64)
         self.a, self.b = self.sweep(
             self.a, self.b, t0, n, self.seed, self.s.code, self.chir, self.solid, self.moving,
-            self.fd, len(self.s.force_digits), self.wd, len(self.s.wall_digits), self.dxs, self.offs,
+            self.s.fdig, len(self.s.force_digits), self.s.wdig, len(self.s.wall_digits), self.dxs, self.offs,
             self.s.lat.rest, acc, c, self.work)
 
     def state(self):

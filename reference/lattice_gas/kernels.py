@@ -8,6 +8,8 @@ import llvmlite.binding as llvm
 import numpy as np
 import numba as nb
 
+from .rules import FORCE_STREAM, WALL_STREAM
+
 # The flat word loop reads 6-7 planes of one array and writes 6-7 planes of another: LLVM can
 # only vectorise it behind run-time overlap checks (about 50 pointer pairs), more than its
 # default limit of 8 allows. Raise the limits (process-wide LLVM options; they decide only
@@ -245,7 +247,7 @@ def item_tri(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, sol
         ralt = ODD if (b + t) % 2 == 0 else ~ODD  # every row of block b has parity b
         offw = (o0 * W, o1 * W, o2 * W, o3 * W, o4 * W, o5 * W)
         if nf > 0:
-            bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+            bern_span(a2[0], g0, g1, keys, FORCE_STREAM, fdig, nf)
         if model == 2 and not rest and nf == 0:  # FHP-I: flags as constants
             flat_tri(s2, d2, a2, g0, g1, offw, sh, 2, chir, ralt, keys[0], False, 0)
         else:
@@ -284,10 +286,10 @@ def item_tri(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, sol
                     c2, c5 = (c2 & fl) | (n5 & sw), (c5 & fl) | (n2 & sw)
                     c6 = (c6 & fl) | (n6 & sw)
                 if nf > 0:
-                    m = c3 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    m = c3 & ~c0 & fl & bern(idx, keys, FORCE_STREAM, fdig, nf)
                     c3, c0 = c3 ^ m, c0 ^ m
                 if nwd > 0:
-                    mv = moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                    mv = moving[j, w - 1] & bern(idx, keys, WALL_STREAM, wdig, nwd)
                     m = c2 & ~c1 & mv
                     c2, c1 = c2 ^ m, c1 ^ m
                     m = c4 & ~c5 & mv
@@ -340,7 +342,7 @@ def item_sq(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, soli
         sh = (shifts(x0), shifts(x1), shifts(x2), shifts(x3))
         offw = (o0 * W, o1 * W, o2 * W, o3 * W)
         if nf > 0:
-            bern_span(a2[0], g0, g1, keys, 1, fdig, nf)
+            bern_span(a2[0], g0, g1, keys, FORCE_STREAM, fdig, nf)
             flat_sq(s2, d2, a2, g0, g1, offw, sh, nf)
         else:
             flat_sq(s2, d2, a2, g0, g1, offw, sh, 0)
@@ -371,10 +373,10 @@ def item_sq(src, dst, s2, d2, a2, q, t, stream, collide, model, chir, keys, soli
                     c0, c2 = (c0 & fl) | (n2 & sw), (c2 & fl) | (n0 & sw)
                     c1, c3 = (c1 & fl) | (n3 & sw), (c3 & fl) | (n1 & sw)
                 if nf > 0:
-                    m = c2 & ~c0 & fl & bern(idx, keys, 1, fdig, nf)
+                    m = c2 & ~c0 & fl & bern(idx, keys, FORCE_STREAM, fdig, nf)
                     c2, c0 = c2 ^ m, c0 ^ m
                 if nwd > 0:
-                    m = c2 & ~c0 & moving[j, w - 1] & bern(idx, keys, 17, wdig, nwd)
+                    m = c2 & ~c0 & moving[j, w - 1] & bern(idx, keys, WALL_STREAM, wdig, nwd)
                     c2, c0 = c2 ^ m, c0 ^ m
                 n0, n1, n2, n3 = c0, c1, c2, c3
             dst[0, s, w], dst[1, s, w], dst[2, s, w], dst[3, s, w] = n0, n1, n2, n3

@@ -14,8 +14,7 @@ import numba as nb
 import numpy as np
 
 from .kernels import CI, bern, mix, step_keys
-
-FORCE_STREAM, WALL_STREAM = 1, 17  # as collide(): Bernoulli digits from streams 1.. and 17..
+from .rules import FORCE_STREAM, WALL_STREAM
 
 
 @nb.njit(cache=True)
