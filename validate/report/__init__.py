@@ -265,12 +265,8 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
     """The timed work, one task at a time: work-precision points and the one-core benchmarks
     (lane 1), then each benchmark that uses several cores (alone)."""
     from ..benchmarks import BENCHMARKS
-    from .plan import bench_task, timing_plan
+    from .plan import bench_task, single, timing_plan
     wp = [cid for cid, s in scenes.items() if s.workprecision]
-
-    def one(task):
-        res = yield [task]
-        return res[0]
 
     def put(i, outcome):
         timed[wp[i]] = outcome.get()
@@ -291,7 +287,7 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
 
     alone = {n for n in names if getattr(BENCHMARKS.get_fn(n), "alone", False)}
     phases = [Phase([timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
-    phases += [Phase([one(bench_task(n, quick, session))], bench_done(n), lane=1, alone=n in alone) for n in names]
+    phases += [Phase([single(bench_task(n, quick, session))], bench_done(n), lane=1, alone=n in alone) for n in names]
     return phases
 
 

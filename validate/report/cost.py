@@ -44,11 +44,8 @@ def measure(quick: bool, store, session=None) -> list[dict]:
 def phase(quick: bool, store, session, rows: list):
     """The report's phase (validate.report.Phase, timed) that appends the measured rows to rows."""
     from . import Phase
+    from .plan import single
     tasks = cost_tasks(quick, session)
-
-    def one(task):
-        res = yield [task]
-        return res[0]
 
     def done(i, outcome):
         res, task = outcome.get(), tasks[i]
@@ -61,7 +58,7 @@ def phase(quick: bool, store, session, rows: list):
             return
         rows.extend(dict(r, reused=res.get("reused", False), revision=res.get("revision")) for r in res["value"])
 
-    return Phase([one(t) for t in tasks], done, lane=1)
+    return Phase([single(t) for t in tasks], done, lane=1)
 
 
 def finish(rows: list, quick: bool, store) -> list[dict]:

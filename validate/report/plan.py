@@ -53,6 +53,12 @@ def _kind(kind, scene, outcomes) -> list[dict]:
                      traceback=getattr(e, "remote_traceback", "") or traceback.format_exc(limit=4))]
 
 
+def single(task):
+    """A plan of one task: its result dict."""
+    res = yield [task]
+    return res[0]
+
+
 def timing_plan(scene, session):
     """The case's work-precision rows: one task per point, run in the timing phase."""
     from ..workprecision import workprecision_plan
