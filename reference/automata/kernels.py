@@ -32,25 +32,25 @@ ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
 
 
+@nb.njit(cache=True, inline="always", **FAST)
+def add3(before, x, after):
+    """(s0, s1): bits of the sum of cells i - 1, i, i + 1 of word x, bit 63 of the word before
+    and bit 0 of the word after carried in."""
+    left = (x << ONE) | (before >> S63)
+    right = (x >> ONE) | (after << S63)
+    t = left ^ x
+    return t ^ right, (left & x) | (right & t)
+
+
 @nb.njit(cache=True, inline="always")
 def hsum(row, s0, s1):
     """(s0, s1)[w]: bits of the sum of cells i - 1, i, i + 1 of one row (periodic). The
     interior loop has no branch so that it vectorises; the two end words wrap."""
     nw = row.shape[0]
     for w in range(1, nw - 1):
-        x = row[w]
-        left = (x << ONE) | (row[w - 1] >> S63)
-        right = (x >> ONE) | (row[w + 1] << S63)
-        t = left ^ x
-        s0[w] = t ^ right
-        s1[w] = (left & x) | (right & t)
+        s0[w], s1[w] = add3(row[w - 1], row[w], row[w + 1])
     for w in (0, nw - 1):
-        x = row[w]
-        left = (x << ONE) | (row[(w - 1) % nw] >> S63)
-        right = (x >> ONE) | (row[(w + 1) % nw] << S63)
-        t = left ^ x
-        s0[w] = t ^ right
-        s1[w] = (left & x) | (right & t)
+        s0[w], s1[w] = add3(row[(w - 1) % nw], row[w], row[(w + 1) % nw])
 
 
 @nb.njit(cache=True, inline="always")
@@ -87,16 +87,6 @@ def row_rule(a0, a1, b0, b1, c0, c1, mid, out, born, keep):
     for w in range(mid.shape[0]):
         x0, h0, h1, h2 = nine_sum(a0[w], a1[w], b0[w], b1[w], c0[w], c1[w])
         out[w] = mux(mid[w], rule_of(x0, h0, h1, h2, keep), rule_of(x0, h0, h1, h2, born))
-
-
-@nb.njit(cache=True, inline="always", **FAST)
-def add3(before, x, after):
-    """(s0, s1): bits of the sum of cells i - 1, i, i + 1 of word x, bit 63 of the word before
-    and bit 0 of the word after carried in."""
-    left = (x << ONE) | (before >> S63)
-    right = (x >> ONE) | (after << S63)
-    t = left ^ x
-    return t ^ right, (left & x) | (right & t)
 
 
 @nb.njit(cache=True, **FAST)
