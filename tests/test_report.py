@@ -66,3 +66,34 @@ def test_workprecision_warms_up_once_per_series_on_its_cheapest_point(monkeypatc
     assert len(calls) == n_series * (1 + n_values * wp["repeats"])
     first = [c for c in calls if c.time["dt"] == wp["values"][0]]
     assert len(first) == n_series * (1 + wp["repeats"])  # each series' warm-up is at its first value
+
+
+def test_workprecision_times_the_same_physics_once_across_cases(tmp_path, monkeypatch):
+    """Two cases that run the same scene (and judge it, here by the same quantity) time it once:
+    the second answers its points from the first's kept timed runs and says so (timed_in);
+    its errors are its own judge's on the kept trajectory."""
+    import shutil
+
+    from validate import cases
+    from validate import workprecision as wpm
+
+    twin = tmp_path / "harmonic_twin.toml"
+    shutil.copy(cases.resolve("mass_spring.harmonic"), twin)
+    a = cases.load("mass_spring.harmonic", quick=True)
+    b = cases.load(str(twin), quick=True)
+    assert a.id != b.id
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "traj"))
+    monkeypatch.setattr(wpm, "_WARM", set())
+    first = wpm.workprecision(a, engines=["reference"])
+    calls, real = [], wpm.simulate
+    monkeypatch.setattr(wpm, "simulate", lambda sc, *x, **k: calls.append(sc) or real(sc, *x, **k))
+    second = wpm.workprecision(b, engines=["reference"])
+    assert calls == [], "no run of the twin: every point's timed runs come from the store"
+    assert [r["timed_in"] for r in first] == [a.id] * len(first)
+    assert [r["timed_in"] for r in second] == [a.id] * len(second)
+    for p, q in zip(first, second):
+        assert q["case"] == b.id and (q["median_s"], q["min_s"]) == (p["median_s"], p["min_s"])
+        assert q["error"] == p["error"]  # the same quantity on the same trajectory
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "other"))  # no store: timed again
+    third = wpm.workprecision(b, engines=["reference"])
+    assert len(calls) > 0 and {r["timed_in"] for r in third} == {b.id}

@@ -9,6 +9,13 @@ loading code is never timed and a long point does not pay for its own untimed tw
 vetted (resources, pre-flight) before the first runs; the timed runs reuse that verdict, so the
 pre-flight's own cost is not in the times. Each point is one task; the report runs them one at
 a time after its parallel phase, so that nothing else of the report runs beside a timed run.
+
+Timed runs are shared by content: two cases that run the same physics on the same engine and
+judge it by different quantities (md.eos_cost_pressure and md.eos_cost_energy) time it once.
+The timed runs' walls and their last trajectory are kept in the trajectory store under a key
+of what the engine reads (the scene less its checks, studies and name), the engine and its
+code, the repeats, the warm-up's scene and this machine; a point that finds them judges the
+kept trajectory and says whose timing it reports (timed_in).
 """
 from __future__ import annotations
 
@@ -17,7 +24,7 @@ import time
 import numpy as np
 
 from reference.scene import thaw
-from . import adapters
+from . import adapters, cache
 from .execute import HOST, Inline, Task, drive, value
 from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
@@ -26,25 +33,46 @@ from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_
 _WARM = set()  # (engine, case, series) warmed up in this process
 
 
-def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) -> dict:
-    """One work-precision point (a task): a warm-up (on `warm`, the cheapest point of the
-    series, once per series in this process), `repeats` timed runs, the judge's run."""
+def timed_key(s, engine: str, repeats: int, warm) -> str:
+    """The key of a point's timed runs: what the engine reads of the scene (not its name or
+    its checks), the engine and the code it runs, the repeats, the warm-up and this machine."""
+    from .report.env import machine
+    return cache.digest(dict(v=cache.VERSION, what="timed runs", scene=cache.physics(s)["raw"],
+                             engine=cache.engine_identity(engine, s), repeats=repeats,
+                             warm=cache.physics(warm or s)["raw"], machine=machine()))
+
+
+def _timed_runs(s, engine, repeats, label, unsafe, warm) -> dict:
+    """The warm-up (once per series in this process) and `repeats` timed runs."""
     if (engine, s.id, label) not in _WARM:
         simulate(warm or s, engine, unsafe, fresh=True)
         _WARM.add((engine, s.id, label))
     walls, setups, runs = [], [], []
-    for _ in range(wp["repeats"]):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         traj = simulate(s, engine, unsafe, fresh=True)
         walls.append(time.perf_counter() - t0)
         setups.append(traj.meta.get("setup_s", np.nan))
         runs.append(traj.meta.get("run_s", np.nan))
+    return dict(walls=walls, setups=setups, runs=runs, traj=traj, case=s.id, host=HOST)
+
+
+def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) -> dict:
+    """One work-precision point (a task): a warm-up (on `warm`, the cheapest point of the
+    series, once per series in this process), `repeats` timed runs, the judge's run. The timed
+    runs are answered from the trajectory store when another case timed the same physics."""
+    key = timed_key(s, engine, wp["repeats"], warm) if cache.trajectory_dir() is not None else None
+    timed = cache.load_trajectory(key) if key else None
+    if not isinstance(timed, dict) or "walls" not in timed:
+        timed = _timed_runs(s, engine, wp["repeats"], label, unsafe, warm)
+        if key:
+            cache.save_trajectory(key, timed)
     other = Runs(s, unsafe).partner(wp)  # the judge's run, not timed
     return dict(case=s.id, engine=engine, series=label, parameter=wp["parameter"], value=x,
-                quantity=wp["quantity"], error=observe(wp["quantity"], traj, s, other),
-                median_s=float(np.median(walls)), min_s=float(np.min(walls)),
-                setup_s=float(np.median(setups)), run_s=float(np.median(runs)),
-                repeats=wp["repeats"], measured_on=HOST)
+                quantity=wp["quantity"], error=observe(wp["quantity"], timed["traj"], s, other),
+                median_s=float(np.median(timed["walls"])), min_s=float(np.min(timed["walls"])),
+                setup_s=float(np.median(timed["setups"])), run_s=float(np.median(timed["runs"])),
+                repeats=wp["repeats"], measured_on=timed["host"], timed_in=timed["case"])
 
 
 def workprecision(scene, engines=None, unsafe: bool = False) -> list[dict]:
@@ -54,6 +82,7 @@ def workprecision(scene, engines=None, unsafe: bool = False) -> list[dict]:
 
 def workprecision_plan(scene, engines=None, unsafe: bool = False, key=None):
     """The plan (validate.execute) of workprecision(): one task per engine, series and point."""
+    from .report.env import machine
     wp = scene.workprecision
     if not wp:
         return []
@@ -75,7 +104,7 @@ def workprecision_plan(scene, engines=None, unsafe: bool = False, key=None):
                                   label=f"{scene.id} [{engine}] {series['label']} {x:g}",
                                   key=key("workprecision", s, [engine, *sorted(compared_with(wp))],
                                           spec, engine=engine, series=series["label"], unsafe=unsafe,
-                                          timing=True) if key else None))
+                                          timing=True, machine=machine()) if key else None))
     results = yield tasks
     k = 0
     for i, r in enumerate(rows):

@@ -454,7 +454,9 @@ def _kind_table(kind, rows, store, run_id) -> pd.DataFrame:
     if kind == "workprecision":
         return pd.DataFrame([dict(engine=r["engine"], series=r["series"], value=r["value"], error=r["error"],
                                   median_s=r["median_s"], min_s=r["min_s"], setup_s=r["setup_s"],
-                                  run_s=r["run_s"], repeats=r["repeats"], source=_source(r)) for r in rows])
+                                  run_s=r["run_s"], repeats=r["repeats"],
+                                  timed_in="" if r.get("timed_in", r["case"]) == r["case"] else r["timed_in"],
+                                  source=_source(r)) for r in rows])
     return pd.DataFrame([dict(engine=r["engine"], study=r["name"], parameter=r["parameter"], theory=r["theory"],
                               measured=r["measured"], relative_difference=r["relative_difference"],
                               stable_below=r["stable_below"], unstable_above=r["unstable_above"],

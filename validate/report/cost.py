@@ -90,7 +90,7 @@ def cost_tasks(quick: bool, session=None) -> list:
     from ..cost.measure import route_key, route_scene
     from ..execute import Task
     from .env import environment
-    from .plan import _machine
+    from .env import machine
     tasks = []
     items = [(name, measure_problem, p.mode(quick).routes) for name, p in cost.problems().items()]
     items.append(("claim scans", measure_scans, [r for _, _, lines in claim.SCANS for r, *_ in lines]))
@@ -99,7 +99,7 @@ def cost_tasks(quick: bool, session=None) -> list:
         if session is not None and session.cache is not None:
             key = cache.digest(dict(
                 v=cache.VERSION, what="cost", name=name, quick=quick, data=cache.data_hash(),
-                code=cache.code_hash(("validate.report.cost",)), machine=_machine(),
+                code=cache.code_hash(("validate.report.cost",)), machine=machine(),
                 packages=environment()["packages"],
                 routes=[dict(key=route_key(r), name=r.name, values=r.plan(quick), heavy=r.heavy,
                              engine=cache.engine_identity(r.engine, route_scene(r)),

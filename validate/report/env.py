@@ -34,6 +34,11 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def machine() -> str:
+    """This machine, as the keys of timed results name it: host, CPU model, cores."""
+    return f"{os.uname().nodename}: {cpu_model()}, {os.cpu_count()} cores"
+
+
 def environment() -> dict:
     versions = {}
     for p in PACKAGES:

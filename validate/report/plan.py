@@ -141,23 +141,19 @@ def _place(res, out: Path):
 
 def bench_task_fn(name: str, quick: bool) -> dict:
     from ..benchmarks import run_benchmarks
+    from .env import machine
     t0 = time.perf_counter()
     row = run_benchmarks([name], quick)[0]
-    return dict(row, bench_s=time.perf_counter() - t0, measured_on=_machine())
-
-
-def _machine() -> str:
-    from .env import cpu_model
-    return f"{os.uname().nodename}: {cpu_model()}, {os.cpu_count()} cores"
+    return dict(row, bench_s=time.perf_counter() - t0, measured_on=machine())
 
 
 def bench_task(name: str, quick: bool, session) -> Task:
     from ..benchmarks import BENCHMARKS
-    from .env import environment
+    from .env import environment, machine
     key = None
     if session.cache is not None:
         fn = BENCHMARKS.get_fn(name)
         key = cache.digest(dict(v=cache.VERSION, what="bench", name=name, quick=quick,
                                 code=cache.code_hash((fn.__module__,)), data=cache.data_hash(),
-                                packages=environment()["packages"], machine=_machine(), np=session.np))
+                                packages=environment()["packages"], machine=machine(), np=session.np))
     return Task(bench_task_fn, (name, quick), key=key, label=f"bench {name}")
