@@ -48,7 +48,7 @@ def test_summary_counts_cases_shows_headlines_orders_margins_and_drops_n_a_colum
         dict(kind="stability", case="mass_spring.chain", engine="reference", name="dt", theory=2.0,
              measured=1.98, passed=True),
         _run("mass_spring.damped", "reference", "fail", [_check("trajectory_error", 0.5, 1e-3, False)]),
-        dict(kind="bench", name="beam_workprecision", columns=["ratio_x"], rows=[{"ratio_x": 1.5}]),
+        dict(kind="bench", name="lattices", columns=["ratio_x"], rows=[{"ratio_x": 1.5}]),
     ]
     rows.append(dict(kind="run", case="mass_spring.broken", engine=None, status="error", checks=[], metrics={},
                      wall_s=0.0, error="bad input", bad_input=True))  # a case that did not load: no scene

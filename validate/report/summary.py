@@ -50,7 +50,7 @@ HEADLINES: dict[str, tuple[tuple[str, str], ...]] = {
 BENCHMARK_METHOD = {
     "sph_dam_break": "sph", "mpm": "mpm", "peridynamics": "peridynamics", "dem_throughput": "dem",
     "neighbour_scaling": "dem", "dem_force_laws": "dem", "md_throughput": "md",
-    "beam_workprecision": "beam", "lattices": "beam", "lattice_gas": "lattice_gas",
+    "lattices": "beam", "lattice_gas": "lattice_gas",
     "lbm_mlups": "lbm", "automata": "automata", "poiseuille_methods": "lbm",
     "lammps_ranks": None,  # every LAMMPS method at once: on the benchmarks page only
 }
