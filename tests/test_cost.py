@@ -270,3 +270,29 @@ def test_report_cost_tasks_come_from_the_store_when_nothing_changed(tmp_path, mo
     assert first and [r["reused"] for r in second] == [True] * len(second)
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("reused", "revision")} for r in rows]  # noqa: E731
     assert strip(first) == strip(second)  # the stored rows, timings included
+
+
+def test_judges_run_beforehand_are_what_the_timed_points_ask_for(tmp_path, monkeypatch):
+    """The report runs the routes' judges in its parallel phase (judge_runs, prejudge); a timed
+    point then finds its judge in the trajectory store and runs no judge itself."""
+    from validate.cost import measure as M
+    from validate.report.cost import prejudge
+
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "traj"))
+    problem = cost.problems()["cantilever"]
+    runs = M.judge_runs(problem, quick=True)
+    assert runs and {e for _, e in runs} == {"skfem"}
+    assert len({id(s) for s, _ in runs}) == len(runs)
+    for scene, engine in runs:
+        prejudge(scene, engine)
+    from validate import cache
+    monkeypatch.setattr(cache, "save_trajectory", lambda *a: pytest.fail("a judge ran again in a timed point"))
+    asked = 0
+    for route in problem.mode(True).routes:
+        if route.against and not route.heavy and route.plan(True):
+            base = route_scene(route, route.plan(True))
+            for v in route.plan(True):
+                other = M.judge(base.override(route.point_sets(v)), {})
+                assert other is not None and other.fields["deflection"].size
+                asked += 1
+    assert asked >= len(runs) >= 2

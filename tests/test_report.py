@@ -97,3 +97,42 @@ def test_workprecision_times_the_same_physics_once_across_cases(tmp_path, monkey
     monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "other"))  # no store: timed again
     third = wpm.workprecision(b, engines=["reference"])
     assert len(calls) > 0 and {r["timed_in"] for r in third} == {b.id}
+
+
+def _write_png(path, text):
+    path.write_text(text)
+
+
+def _broken(path):
+    raise ValueError("no data")
+
+
+def test_figures_are_drawn_in_parallel_after_the_pages_and_only_when_changed(tmp_path, capsys):
+    """Deferred figures are drawn by forked workers; each gets its key file once drawn, a broken
+    one is reported without a key (drawn again next time), an unchanged one is not drawn again."""
+    from functools import partial
+
+    from validate import report as R
+
+    pngs = [tmp_path / f"f{i}.png" for i in range(3)]
+    R._DRAWS.update(defer=True, todo=[])
+    try:
+        for i, png in enumerate(pngs):
+            R._figure(partial(_write_png, png, f"figure {i}"), png, "test", i)
+        R._figure(partial(_broken, tmp_path / "bad.png"), tmp_path / "bad.png", "test", "bad")
+        assert not any(p.exists() for p in pngs), "nothing is drawn while the pages are written"
+    finally:
+        R._DRAWS["defer"] = False
+    assert R._draw_figures(2) == 4
+    assert [p.read_text() for p in pngs] == ["figure 0", "figure 1", "figure 2"]
+    assert all(p.with_name(f".{p.name}.key").is_file() for p in pngs)
+    assert not (tmp_path / ".bad.png.key").exists()
+    assert "bad.png failed: ValueError: no data" in capsys.readouterr().err
+    R._DRAWS.update(defer=True, todo=[])
+    try:
+        R._figure(partial(_write_png, pngs[0], "again"), pngs[0], "test", 0)  # same rows: not redrawn
+        R._figure(partial(_write_png, pngs[1], "changed"), pngs[1], "test", "new rows")
+    finally:
+        R._DRAWS["defer"] = False
+    assert R._draw_figures(2) == 1
+    assert [p.read_text() for p in pngs[:2]] == ["figure 0", "changed"]

@@ -23,6 +23,7 @@ from . import benchmark
 
 MODELS = {"fhp1": ("triangular", 1.5), "hpp": ("square", 1.0)}
 LARGE = 16384  # FHP-I: 387 MiB in both buffers, beyond the caches (bit-sliced only)
+REPEAT = 2e9  # site updates a timed repeat: 0.1-0.3 s at the bit-sliced rates (0.8e10-2.6e10 /s)
 
 
 def _scene(model, n):
@@ -104,7 +105,7 @@ def measure(model, n, threads, quick):
         check.advance(0, 3)
         same = bool(np.array_equal(check.state(), ref.state()))
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
-        steps = max(4, int((2e8 if quick else 5e9) / sites))  # about 0.25 s a repeat
+        steps = max(4, int((2e8 if quick else REPEAT) / sites))
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
         cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
@@ -126,7 +127,7 @@ def measure_large(model, n, threads):
     rows = []
     for th in threads:
         rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, None, 7, th, planes=planes),
-                             max(4, int(5e9 / (n * n))), 5, with_counts_per_s=None,
+                             max(4, int(REPEAT / (n * n))), 5, with_counts_per_s=None,
                              identical="kernels checked at the smaller sizes"))
     return rows
 
@@ -176,7 +177,7 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     notes.append(f"machine: {os.cpu_count()} logical CPUs, load average {os.getloadavg()[0]:.2f} at the "
                  "end of the run (other processes share the cores: a load above the core count makes "
                  "the 2-thread rows and the bandwidth unreliable)")
-    notes.append("medians of 5 timed repeats of about 5e9 site updates (3 for the look-up table and "
+    notes.append(f"medians of 5 timed repeats of about {REPEAT:.0e} site updates (3 for the look-up table and "
                  "the with-counts rates) after a warm-up; bit-sliced states asserted identical "
                  "to the look-up-table engine after 3 steps from the same state")
     if quick:

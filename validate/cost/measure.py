@@ -195,6 +195,30 @@ def judge(scene, judges: dict):
     return judges[key]
 
 
+def judge_runs(problem, quick: bool) -> list[tuple]:
+    """(scene, engine) of every judge's run the problem's planned points will ask for (heavy
+    routes left out), each once: the report runs them beforehand, in its parallel phase, into
+    the trajectory store, where judge() finds them (they are not timed)."""
+    from .. import cache
+    out, seen = [], set()
+    for route in problem.mode(quick).routes:
+        if route.na or route.heavy or not route.against:
+            continue
+        values = route.plan(quick)
+        base = route_scene(route, values)
+        if unavailable(route, base):
+            continue
+        for v in values:
+            s = base.override(route.point_sets(v))
+            wp = s.workprecision
+            j = s.override(dict(wp["against_set"]))
+            key = cache.trajectory_key(j, wp["against"])
+            if key not in seen:
+                seen.add(key)
+                out.append((j, wp["against"]))
+    return out
+
+
 def measure_point(problem, route, scene, value, repeats: int, warm: bool, judges=None, in_child=None):
     """One point: the judge's run (not timed); a warm-up when `warm` (which also tells whether
     the engine works in a child process); for an in-process engine the traced run; `repeats`

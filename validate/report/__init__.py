@@ -7,8 +7,10 @@ tables/*.csv (pandas). Every file is written atomically; index.html last.
 from __future__ import annotations
 
 import html
+import multiprocessing
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -124,6 +126,7 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
         cost_rows = []
         phases = [_correctness(session, ids, scenes, done, out)] + _timing(session, scenes, timed, names, quick, bench)
         if not only:
+            phases.insert(1, cost_pages.judge_phase(quick, session))  # untimed: in the parallel part
             phases.append(cost_pages.phase(quick, store, session, cost_rows))
         try:
             run_phases(session, phases, beside=timing == "beside")
@@ -139,14 +142,21 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
     all_rows += cost_rows
     run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = dict(environment(), executor=kind, timing=timing if jobs > 1 or scheduler else "alone")
-    if cost_rows:
-        cost_pages.write(out, cost_rows, store, env, quick)
-    if bench:
-        _bench_page(out, bench, env, quick)
-    for cid, scene in scenes.items():
-        rows = [r for r in all_rows if r.get("case") == cid]
-        _case_page(out, scene, rows, store, run_id, env, quick, done[cid]["artifacts"])
+    t_pages = time.perf_counter()
+    _DRAWS.update(defer=True, todo=[])
+    try:
+        if cost_rows:
+            cost_pages.write(out, cost_rows, store, env, quick)
+        if bench:
+            _bench_page(out, bench, env, quick)
+        for cid, scene in scenes.items():
+            rows = [r for r in all_rows if r.get("case") == cid]
+            _case_page(out, scene, rows, store, run_id, env, quick, done[cid]["artifacts"])
+    finally:
+        _DRAWS["defer"] = False
+    drawn = _draw_figures(max(jobs, 1))
     _index(out, ids, all_rows, scenes, store, run_id, env, quick, bool(cost_rows))
+    _say(f"[phase] pages and {drawn} figures: {time.perf_counter() - t_pages:.1f} s")
     failed = [r for r in all_rows if r.get("status", "pass") in ("fail", "error") or r.get("passed") is False]
     if failed:
         print("failing: " + ", ".join(sorted({f"{r.get('case') or r.get('name')} ({r['kind']})" for r in failed})),
@@ -211,6 +221,7 @@ def run_phases(session, phases, beside: bool):
                 + ("; timed runs beside" if any(p.lane for p in group) else ""))
         bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc=desc)
         _BAR["bar"] = bar
+        t0 = time.perf_counter()
 
         def new(task):
             bar.total += 1
@@ -226,6 +237,7 @@ def run_phases(session, phases, beside: bool):
         finally:
             bar.close()
             _BAR["bar"] = None
+        _say(f"[phase] {desc}: {bar.n} tasks in {time.perf_counter() - t0:.1f} s")
 
 
 def _correctness(session, ids, scenes, done, out) -> Phase:
@@ -307,7 +319,7 @@ def _bench_page(out, bench, env, quick):
             _csv(out, f"bench-{b['name']}", df)
             if b.get("plot"):
                 png = out / "figures" / f"bench-{b['name']}.png"
-                _figure(lambda: figures.bench_plot(b, png), png, "bench", b)
+                _figure(partial(figures.bench_plot, b, png), png, "bench", b)
                 body.append(f"<img src='figures/{png.name}' alt='{html.escape(b['title'])}'>")
             body.append(_table(df))
         body += [f"<p class='note'>{html.escape(n)}</p>" for n in b["notes"]]
@@ -349,16 +361,53 @@ def _change(store, row, run_id):
     return ""
 
 
+_DRAWS = {"defer": False, "todo": []}  # figures whose drawing waits for _draw_figures
+
+
 def _figure(draw, png: Path, *what, code=("validate.report.figures",)):
     """draw() a figure unless the same one (drawn from the same rows by the same code: the
-    modules `code`) is already there: a key file beside the PNG names what it was drawn from."""
+    modules `code`) is already there: a key file beside the PNG names what it was drawn from.
+    While the pages are written the drawing is deferred (_draw_figures draws them in parallel);
+    draw must then hold its own arguments (functools.partial, not a lambda over a loop)."""
     from .. import cache
     key = cache.digest(dict(what=what, code=cache.code_hash(tuple(code))))
     mark = png.with_name(f".{png.name}.key")
     if png.is_file() and mark.is_file() and mark.read_text() == key:
         return
+    if _DRAWS["defer"]:
+        _DRAWS["todo"].append((draw, png, mark, key))
+        return
     draw()
     atomic_write(mark, key)
+
+
+def _draw_one(i: int):
+    """Draw deferred figure i (in a forked child, which inherits the list): None or the error."""
+    try:
+        _DRAWS["todo"][i][0]()
+        return None
+    except Exception as e:  # one broken figure is reported; the others are drawn
+        return f"{type(e).__name__}: {e}"
+
+
+def _draw_figures(jobs: int) -> int:
+    """Draw the deferred figures, in `jobs` forked processes when there are several (matplotlib
+    is single-threaded, and the figures of a full report took about 45 s one after another);
+    a figure's key file is written once it is drawn. Returns the number drawn."""
+    todo = _DRAWS["todo"]
+    n = len(todo)
+    if jobs > 1 and n > 1 and "fork" in multiprocessing.get_all_start_methods():
+        with multiprocessing.get_context("fork").Pool(min(jobs, n)) as pool:
+            errors = pool.map(_draw_one, range(n), chunksize=1)
+    else:
+        errors = [_draw_one(i) for i in range(n)]
+    for (_, png, mark, key), err in zip(todo, errors):
+        if err is None:
+            atomic_write(mark, key)
+        else:
+            _say(f"figure {png.name} failed: {err}")
+    todo.clear()
+    return n
 
 
 def _source(r) -> str:
@@ -409,7 +458,7 @@ def _case_page(out, scene, rows, store, run_id, env, quick, artifacts=None):
         if not good:
             continue
         png = out / "figures" / f"{cid}-{kind}.png"
-        _figure(lambda: fig(good, png, scene.title), png, kind, good, scene.title)
+        _figure(partial(fig, good, png, scene.title), png, kind, good, scene.title)
         body.append(f"<img src='../figures/{png.name}' alt='{kind} figure for {cid}'>")
         df = _kind_table(kind, good, store, run_id)
         _csv(out, f"{cid}-{kind}", df)

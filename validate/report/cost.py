@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import os
 import sys
+from functools import partial
 
 import pandas as pd
 
@@ -61,6 +62,32 @@ def phase(quick: bool, store, session, rows: list):
     return Phase([single(t) for t in tasks], done, lane=1)
 
 
+def prejudge(scene, engine: str) -> str:
+    """A judge's run into the trajectory store (a task of the parallel phase)."""
+    from ..runner import trajectory
+    trajectory(scene, engine)
+    return engine
+
+
+def judge_phase(quick: bool, session):
+    """The cost routes' judges' runs (validate.cost.measure.judge_runs) as a phase of the
+    parallel part of the report (lane 0): untimed work that would otherwise run inside the
+    one-at-a-time timed tasks. Each is keyed by its trajectory key."""
+    from .. import cache
+    from ..cost.measure import judge_runs
+    from ..execute import Task
+    from . import Phase
+    from .plan import single
+    tasks = []
+    if session.traj_dir is not None:
+        for problem in cost.problems().values():
+            for scene, engine in judge_runs(problem, quick):
+                key = cache.digest(dict(what="judge run", traj=cache.trajectory_key(scene, engine)))
+                tasks.append(Task(prejudge, (scene, engine), key=key if session.cache else None,
+                                  label=f"judge {scene.id} [{engine}]"))
+    return Phase([single(t) for t in tasks], lambda i, outcome: None)
+
+
 def finish(rows: list, quick: bool, store) -> list[dict]:
     """rows in the tasks' order, then the heavy routes' latest rows from the store (`partival
     cost` measures them)."""
@@ -89,8 +116,7 @@ def cost_tasks(quick: bool, session=None) -> list:
     from .. import cache
     from ..cost.measure import route_key, route_scene
     from ..execute import Task
-    from .env import environment
-    from .env import machine
+    from .env import environment, machine
     tasks = []
     items = [(name, measure_problem, p.mode(quick).routes) for name, p in cost.problems().items()]
     items.append(("claim scans", measure_scans, [r for _, _, lines in claim.SCANS for r, *_ in lines]))
@@ -185,7 +211,7 @@ def problem_page(out, problem, rows, env_footer, stab=()):
     """Write reports/cost/<problem>.html; returns the cheapest-route table (DataFrame)."""
     t = table(problem, rows, TOLERANCES[-1])
     png = out / "cost" / f"{problem.name}.png"
-    _figure(lambda: cost_figure(problem, t, png), png, "cost", repr(problem), t, code=FIGURE_CODE)
+    _figure(partial(cost_figure, problem, t, png), png, "cost", repr(problem), t, code=FIGURE_CODE)
     best = cheapest_rows(problem, rows)
     atomic_write(out / "tables" / f"cost-{problem.name}.csv", best.to_csv(index=False))
     loads = [p["load"] for r in t for p in r.get("points") or [] if p.get("load") is not None]
@@ -263,7 +289,7 @@ def claim_section(out, problem, rows, stab) -> list[str]:
     if scans:
         png = out / "cost" / "claim-scans.png"
         title = "Usable region on the same channel (10 across): bounded and error < 10 %"
-        _figure(lambda: scan_figure(scans, png, title), png, "scans", scans, title, code=FIGURE_CODE)
+        _figure(partial(scan_figure, scans, png, title), png, "scans", scans, title, code=FIGURE_CODE)
         body.append(f"<img src='{png.name}' alt='robustness scans'>")
         body.append(_html_table(pd.DataFrame([dict(scan=r["xlabel"], route=r["route"], x=r["x"],
                                                     usable=r["stable"], error=r["metric"],
