@@ -1,6 +1,6 @@
 """The pressure-driven LBM channel (reference.lbm.pressure): Zou & He's boundary conditions to
-round-off, the effect registry, the automatic numpy path, bad input, and the measured reason for
-the corner treatment. The physics (profile, flux, convergence) is cases/lbm/poiseuille_pressure.toml,
+round-off, the effect registry, the numba kernel against the numpy specification, bad input, and
+the measured reason for the corner treatment. The physics (profile, flux, convergence) is cases/lbm/poiseuille_pressure.toml,
 run by tests/test_cases.py."""
 import numpy as np
 import pytest
@@ -70,13 +70,39 @@ def test_boundary_nodes_hold_the_density_and_no_normal_shear(corners):
         assert np.abs(u[1, col, 1:-1]).max() < 1e-16
 
 
-def test_numba_request_runs_the_numpy_path_and_says_so():
-    traj = simulate(scene(time__t_viscous=0.1, time__kernel="numba"), "reference")
-    assert traj.meta["kernel"] == "numpy"
-    assert any("numpy" in n and "pressure" in n for n in traj.meta["notes"])
-    same = simulate(scene(time__t_viscous=0.1, time__kernel="numpy"), "reference")
-    assert np.array_equal(traj.fields["f"], same.fields["f"])
-    assert not same.meta["notes"]
+@pytest.mark.parametrize("dx", [0.125, 1 / 91])  # 17 x 8 serial; 183 x 91 the parallel sweep
+@pytest.mark.parametrize("corners", ["extrapolation", "zou_he"])
+def test_fast_path_matches_specification(corners, dx):
+    """The fused numba step with the compiled Zou-He columns (reference.lbm.kernels.zou_he) equals
+    collide + stream + bounce-back + pressure.apply to round-off, from a disordered state, in two
+    chunks (the second reuses the padded storage)."""
+    from reference.lbm import kernels as numba_d2q9
+    s = scene(effects__pressure__corners=corners, geometry__dx=dx)
+    lat = lbm.Lattice(s)
+    assert (lat.nx * lat.ny >= numba_d2q9.PARALLEL_CELLS) == (dx < 0.1)
+    rng = np.random.default_rng(3)
+    f0 = lbm.equilibrium(1 + 0.01 * rng.uniform(-1, 1, (lat.nx, lat.ny)),
+                         0.02 * rng.uniform(-1, 1, (2, lat.nx, lat.ny)))
+    spec = lbm.step_numpy(f0, lat, 200)
+    advance = numba_d2q9.stepper(lat)
+    fast = advance(advance(f0, 150), 50)
+    err = np.abs(fast - spec).max() / np.abs(spec).max()
+    assert err < 1e-13, f"fast path differs by {err:.2e} relative"
+
+
+def test_numba_runs_the_kernel_and_numpy_the_specification():
+    """time.kernel selects the path: numpy is step_numpy bit for bit, numba agrees to round-off;
+    neither adds a note."""
+    s = scene(time__t_viscous=0.2)
+    fast = simulate(scene(time__t_viscous=0.2, time__kernel="numba"), "reference")
+    spec = simulate(scene(time__t_viscous=0.2, time__kernel="numpy"), "reference")
+    assert (fast.meta["kernel"], spec.meta["kernel"]) == ("numba", "numpy")
+    assert not fast.meta["notes"] and not spec.meta["notes"]
+    lat = lbm.Lattice(s)
+    f0, _ = lbm.initial_state(s, lat)
+    assert np.array_equal(spec.fields["f"], lbm.step_numpy(f0, lat, spec.meta["steps"]))
+    err = np.abs(fast.fields["f"] - spec.fields["f"]).max() / np.abs(spec.fields["f"]).max()
+    assert err < 1e-13, f"numba and numpy differ by {err:.2e} relative"
 
 
 @pytest.mark.parametrize("over", [

@@ -218,7 +218,7 @@ def n_steps(scene, lat: Lattice) -> int:
 
 
 def _advance(lat, kernel):
-    if kernel == "numpy" or lat.pressure is not None:
+    if kernel == "numpy":
         return lambda f, n: step_numpy(f, lat, n)
     from . import kernels as numba_d2q9
     return numba_d2q9.stepper(lat)
@@ -234,9 +234,6 @@ def simulate(scene) -> Trajectory:
     f, U = initial_state(scene, lat)
     advance = _advance(lat, tm["kernel"])
     notes = []
-    if lat.pressure is not None and tm["kernel"] != "numpy":
-        notes.append("effects.pressure (Zou-He) runs on the numpy specification: the numba kernel "
-                     "has no pressure boundary")
     every = tm["sample_every"] or total
     chunk = math.gcd(every, tm["check_every"]) if tm["sample_every"] else tm["check_every"]
     setup = time.perf_counter() - t0
@@ -268,7 +265,7 @@ def simulate(scene) -> Trajectory:
                                 nx=lat.nx, ny=lat.ny, force=lat.force.tolist(), steady=steady,
                                 mlups=lat.nx * lat.ny * done / max(run_s, 1e-12) / 1e6,
                                 terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms],
-                                kernel="numpy" if lat.pressure is not None else tm["kernel"],
+                                kernel=tm["kernel"],
                                 notes=notes,
                                 pressure=list(lat.pressure) if lat.pressure is not None else None))
 

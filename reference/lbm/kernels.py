@@ -176,10 +176,77 @@ def _run(kernel):
     return nb.njit(cache=True)(run)
 
 
+@nb.njit(cache=True)
+def _extrapolate(f, col, inner, row, rho_b):
+    """Non-equilibrium extrapolation of corner node (col, row) from (inner, row), all nine
+    populations, as reference.lbm.pressure._extrapolate (Guo, Zheng & Shi 2002):
+    f = f^eq(rho_b, u_inner) + f_inner - f^eq(rho_inner, u_inner)."""
+    rho = 0.0
+    jx = 0.0
+    jy = 0.0
+    for a in range(9):
+        rho += f[a, inner, row]
+        jx += CX[a] * f[a, inner, row]
+        jy += CY[a] * f[a, inner, row]
+    ux = jx / rho
+    uy = jy / rho
+    usq = 1.5 * (ux * ux + uy * uy)
+    for a in range(9):
+        cu = CX[a] * ux + CY[a] * uy
+        e = WT[a] * (1.0 + 3.0 * cu + 4.5 * cu * cu - usq)
+        f[a, col, row] = rho_b * e + f[a, inner, row] - rho * e
+
+
+@nb.njit(cache=True)
+def zou_he(f, nx, ny, rho_in, rho_out, zou_he_corners):
+    """Zou & He 1997 inlet (x = 0, rho_in) and outlet (x = nx - 1, rho_out) on the lattice
+    [:, :nx, :ny] of f after the fused step (streamed, walls bounced back), in place: the
+    arithmetic of reference.lbm.pressure.apply term by term. Rows 1 .. ny-2 always; the four
+    corners by Zou-He too if zou_he_corners, else (first, from the streamed state) by the
+    non-equilibrium extrapolation. Serial: two columns of ny nodes."""
+    lo, hi = 0, ny
+    if not zou_he_corners:
+        for col, inner, rho_b in ((0, 1, rho_in), (nx - 1, nx - 2, rho_out)):
+            _extrapolate(f, col, inner, 0, rho_b)
+            _extrapolate(f, col, inner, ny - 1, rho_b)
+        lo, hi = 1, ny - 1
+    e = nx - 1
+    for y in range(lo, hi):
+        ux = 1.0 - (f[0, 0, y] + f[2, 0, y] + f[4, 0, y]
+                    + 2 * (f[3, 0, y] + f[6, 0, y] + f[7, 0, y])) / rho_in
+        ru = rho_in * ux
+        half = 0.5 * (f[2, 0, y] - f[4, 0, y])
+        f[1, 0, y] = f[3, 0, y] + 2.0 / 3.0 * ru
+        f[5, 0, y] = f[7, 0, y] - half + ru / 6.0
+        f[8, 0, y] = f[6, 0, y] + half + ru / 6.0
+        ux = -1.0 + (f[0, e, y] + f[2, e, y] + f[4, e, y]
+                     + 2 * (f[1, e, y] + f[5, e, y] + f[8, e, y])) / rho_out
+        ru = rho_out * ux
+        half = 0.5 * (f[2, e, y] - f[4, e, y])
+        f[3, e, y] = f[1, e, y] - 2.0 / 3.0 * ru
+        f[7, e, y] = f[5, e, y] + half - ru / 6.0
+        f[6, e, y] = f[8, e, y] - half - ru / 6.0
+
+
+def _run_pressure(kernel):
+    """The loop of `_run` with the pressure boundary (zou_he) applied to each step's result,
+    after the kernel's (possibly parallel) sweep has finished."""
+    def run(f, g, nx, ny, n, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom,
+            rho_in, rho_out, zou_he_corners):
+        for _ in range(n):
+            kernel(f, g, nx, ny, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom)
+            zou_he(g, nx, ny, rho_in, rho_out, zou_he_corners)
+            f, g = g, f
+        return f
+    return nb.njit(cache=True)(run)
+
+
 collide_stream = nb.njit(parallel=True, cache=True, fastmath=True)(_collide_stream)
 collide_stream_serial = nb.njit(cache=True, fastmath=True)(_collide_stream)
 run_parallel = _run(collide_stream)
 run_serial = _run(collide_stream_serial)
+run_pressure_parallel = _run_pressure(collide_stream)
+run_pressure_serial = _run_pressure(collide_stream_serial)
 PARALLEL_CELLS = 128 * 128  # below this a parallel region costs more than it saves
 
 
@@ -289,7 +356,11 @@ def stepper(lat):
     args = (float(lat.omega_plus), float(lat.omega_minus), float(lat.force[0]), float(lat.force[1]),
             bool(lat.walls), bool(lat.walls_x), float(lat.u_top), float(lat.u_bottom))
 
-    run = run_parallel if lat.nx * lat.ny >= PARALLEL_CELLS else run_serial
+    parallel = lat.nx * lat.ny >= PARALLEL_CELLS
+    run = run_parallel if parallel else run_serial
+    if lat.pressure is not None:  # effects.pressure zou_he (reference.lbm.pressure)
+        run = run_pressure_parallel if parallel else run_pressure_serial
+        args += (float(lat.pressure[0]), float(lat.pressure[1]), lat.corners == "zou_he")
     nx, ny = lat.nx, lat.ny
     a, b = pair(nx, ny)
     state = {"view": None}
