@@ -1,7 +1,7 @@
 """The pressure-driven LBM channel (reference.lbm.pressure): Zou & He's boundary conditions to
 round-off, the effect registry, the numba kernel against the numpy specification, bad input, and
-the measured reason for the corner treatment. The physics (profile, flux, convergence) is cases/lbm/poiseuille_pressure.toml,
-run by tests/test_cases.py."""
+the measured reason for the corner treatment. The physics (profile, flux, convergence) is
+cases/lbm/poiseuille_pressure.toml, run by tests/test_cases.py."""
 import numpy as np
 import pytest
 

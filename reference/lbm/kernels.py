@@ -4,8 +4,11 @@ One pass per step reads the 9 populations of a node, collides them (TRT with Guo
 BGK when w+ = w-), and pushes each post-collision population to its neighbour, eq. (10.37),
 or, across a wall, back into the node reversed (half-way bounce-back with the moving-wall
 term). Arithmetic is the specification's (reference.lbm.collide / stream) term by term, so
-the two agree to round-off (tests/test_lbm.py). Layout f[a, x, y], y contiguous; the
-outer x loop is parallel (numba prange; numba.set_num_threads sets the thread count).
+the two agree to round-off (tests/test_lbm.py). With [effects.pressure] zou_he the loop applies
+`zou_he` (the arithmetic of reference.lbm.pressure.apply) to the two boundary columns after each
+step's sweep, serially, with no per-step Python (tests/test_lbm_pressure.py). Layout f[a, x, y],
+y contiguous; the outer x loop is parallel (numba prange; numba.set_num_threads sets the thread
+count).
 A double-precision update moves 9 * 8 bytes in and 9 * 8 out: 144 B per cell.
 
 Storage (`pair`): the two population arrays are views into one buffer, each (9, nx + px,

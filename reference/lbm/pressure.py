@@ -18,8 +18,10 @@ The boundary acts after the half-way bounce-back of the walls (reference.lbm.str
 rule holds on rows 1 .. ny-2; the four corner nodes (rows 0 and ny - 1, half a cell from a wall)
 take the non-equilibrium extrapolation of Guo, Zheng & Shi 2002 from their neighbour along x.
 Zou & He's rule at the corners too (corners = "zou_he") leaves a steady odd-even oscillation of
-the nodal flux along x near the outlet, ~10 % at H = 8 (measured; tests/test_lbm_pressure.py). It runs on the readable numpy path
-only; the engine selects that path when the effect is declared (reference.lbm.simulate).
+the nodal flux along x near the outlet, ~10 % at H = 8 (measured; tests/test_lbm_pressure.py).
+`apply` is the specification; the fused numba path runs the same arithmetic term by term
+(reference.lbm.kernels.zou_he, inside the compiled stepping loop) and agrees with it to round-off
+(tests/test_lbm_pressure.py); time.kernel = "numpy" runs this module.
 """
 from __future__ import annotations
 
