@@ -3,7 +3,7 @@
 The wheel's liblammps.so needs libmpi.so.12 from the `mpich` wheel, which sits in
 <venv>/lib, off the loader's path: it is preloaded with RTLD_GLOBAL (docs/lammps.md).
 A LAMMPS failure (bad parameters, lost atoms, a segfault after a rejected pair_coeff) is
-one case's EngineError: `run_script` runs in a spawned child via `child.run_isolated`.
+one case's EngineError: `run_script` runs in the worker's kept child (`child.run_isolated(..., keep=True)`).
 """
 from __future__ import annotations
 
@@ -72,7 +72,7 @@ def run_script(setup: list[str], chunks: int, steps: int, gather: dict, timeout=
     """
     if ranks() > 1:
         return run_mpi(setup, chunks, steps, gather, ranks(), timeout)
-    return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout)
+    return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout, keep=True)
 
 
 def mpi_env() -> dict:

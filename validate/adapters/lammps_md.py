@@ -173,7 +173,7 @@ def run(scene) -> Trajectory:
     if np_ == 1:
         here = [line.replace(f"read_data {data.name}", f"read_data {data}")
                 .replace(f"file {stem.name}-", f"file {stem.parent}/{stem.name}-") for line in setup]
-        out = run_isolated(_run_in_child, here, n // every, every, want_rdf)
+        out = run_isolated(_run_in_child, here, n // every, every, want_rdf, keep=True)
     else:
         out = _mpi(inp, np_, dump, s.n, stem)
     run_s = time.perf_counter() - t1

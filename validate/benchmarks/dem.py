@@ -54,7 +54,7 @@ def _lammps_loop(scene) -> float:
     stem, data = lammps_dem._save(scene, s)
     lines = lammps_dem.script(scene, s, str(data))
     n = max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
-    return run_isolated(_timed_run, lines, n)
+    return run_isolated(_timed_run, lines, n, keep=True)
 
 
 def _timed_run(lines, steps) -> float:
@@ -73,8 +73,8 @@ def _timed_run(lines, steps) -> float:
 @benchmark("dem_throughput", "DEM: particle-steps per second on a settling bed, reference vs LAMMPS serial")
 def throughput(quick: bool) -> dict:
     from ..adapters.lammps_core import available
-    # (N, steps): about 1e7 particle-steps a run at the larger size, 4e6 at the smaller
-    sizes, repeats = ([(2000, 100)], 1) if quick else ([(10_000, 400), (100_000, 100)], 3)
+    # (N, steps): 5e6 particle-steps a run at the larger size, 2e6 at the smaller (1-2 s a run)
+    sizes, repeats = ([(2000, 100)], 1) if quick else ([(10_000, 200), (100_000, 50)], 3)
     rows, notes = [], []
     lam = available()
     for n, steps in sizes:

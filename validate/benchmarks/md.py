@@ -63,7 +63,7 @@ def _timed_run(lines, steps) -> float:
 def lammps_serial(scene, steps, check=True) -> float:
     from ..adapters.child import run_isolated
     lines, _ = _lammps_lines(scene, check)
-    return run_isolated(_timed_run, lines, steps)
+    return run_isolated(_timed_run, lines, steps, keep=True)
 
 
 def lammps_mpi(scene, steps, ranks=2) -> float:

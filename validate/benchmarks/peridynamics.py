@@ -58,7 +58,7 @@ def lammps_seconds(scene, steps, repeats):
     body, terms, c, s00, alpha, _ = pd.build(scene)
     v0 = pd.initial_velocity(scene, body)
     setup, _, inp = lp.write_inputs(scene, body, v0, c, s00, alpha, "benchmark_plate")
-    return run_isolated(_lammps_timed, setup, steps, repeats, timeout=1200), str(inp)
+    return run_isolated(_lammps_timed, setup, steps, repeats, timeout=1200, keep=True), str(inp)
 
 
 @benchmark("peridynamics", "Peridynamics (PMB): bond-steps per second, reference vs LAMMPS peri/pmb (serial)")

@@ -148,8 +148,8 @@ CANTILEVER = register(Problem(
               case="beam.cantilever", parameter="geometry.rows", values=(4, 8, 16), quick=(), repeats=1,
               quantity="continuum_error", **CONTINUUM, p_theory=2.0,
               theory=ROWS_P + "CG needs ~ sqrt(condition) ~ (L/a)^2 ~ Ny^2 iterations of ~ Ny^2 work each: "
-              "work ~ Ny^4, p = 2; at these sizes the child process and LAMMPS start-up (about 2 s) "
-              "dominate, so the measured p is near 0."),
+              "work ~ Ny^4, p = 2; at these sizes the fixed cost of a run (sending the script to the "
+              "worker's LAMMPS child, setup, gathering) dominates, so the measured p is near 0."),
         Route("fea.skfem", "continuum, scikit-fem P2 plane stress", "beam", engine="skfem",
               case="beam.cantilever", parameter="geometry.fea_cells", values=(1, 2, 4, 8, 16),
               quick=(1, 2), quantity="continuum_error", **CONTINUUM, p_theory=2.0,
@@ -197,8 +197,8 @@ HERTZ = register(Problem(
         Route("dem.lammps", "LAMMPS granular (hertz)", "dem", engine="lammps", case="dem.hertz_glass",
               parameter="time.dt", values=HERTZ_DT, quick=(), repeats=1,
               quantity="hertz_error", p_theory=0.5,
-              theory=HERTZ_P + " At 100-2000 steps the child process and LAMMPS start-up (about 2 s) "
-              "dominate: the measured p is near 0."),
+              theory=HERTZ_P + " At 100-2000 steps the fixed cost of a run (the script sent to the "
+              "worker's LAMMPS child, setup, gathering) dominates: the measured p is near 0."),
     )))
 
 # --- the dam break ---------------------------------------------------------------------------------

@@ -94,8 +94,22 @@ def uncached(engine: str):
 
 
 def _children_cpu() -> float:
+    """CPU seconds of this process's children: the ended ones (getrusage) and the live ones
+    (/proc/<pid>/stat utime + stime: the worker's kept LAMMPS child never ends)."""
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
+    total = ru.ru_utime + ru.ru_stime
+    tick = os.sysconf("SC_CLK_TCK")
+    try:
+        kids = _children(os.getpid())
+    except OSError:
+        return total
+    for pid in kids:
+        try:
+            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except (OSError, ValueError, IndexError):
+            pass
+    return total
 
 
 def _children(pid: int) -> list[int]:
@@ -130,6 +144,12 @@ class ChildPeak(threading.Thread):
 
     def run(self):
         me = os.getpid()
+        try:  # a kept child's VmHWM holds its earlier runs' peak: start from its present size
+            for pid in _children(me):
+                with open(f"/proc/{pid}/clear_refs", "w") as f:
+                    f.write("5")
+        except OSError:
+            pass
         while not self._done.is_set():
             try:
                 for pid in _children(me):
