@@ -24,42 +24,52 @@ def _call(fn, args):
 DEFAULT_TIMEOUT = float(os.environ.get("PARTIVAL_ENGINE_TIMEOUT", "1800"))
 
 
-# keep=True: one long-lived child per process (per report worker), replaced after any failure
-# or this many calls. Loading LAMMPS's library in a fresh spawned child took 1.8-2.1 s a
-# run against 0.2-0.8 s for the bare spawn (measured, 2 vCPUs): about 2 s of every LAMMPS run.
+# keep="<name>" (or True: "engine"): one long-lived child per name and process (per report
+# worker), replaced after any failure or this many calls. Loading LAMMPS's library in a fresh
+# spawned child took 1.8-2.1 s a run against 0.2-0.8 s for the bare spawn (measured, 2 vCPUs):
+# about 2 s of every LAMMPS run; importing VTK for a pyvista picture is a second or more.
 KEEP_CALLS = 200
-_KEPT = {"pool": None, "calls": 0, "pid": None}
+_KEPT: dict = {}  # name -> {"pool", "calls", "pid"}
 
 
-def _pool(keep: bool):
+def _pool(keep):
     if not keep:
         return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
-    if _KEPT["pool"] is None or _KEPT["pid"] != os.getpid() or _KEPT["calls"] >= KEEP_CALLS:
-        _discard()
-        _KEPT.update(pool=ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")),
-                     calls=0, pid=os.getpid())
-    _KEPT["calls"] += 1
-    return _KEPT["pool"]
+    k = _KEPT.get(_name(keep))
+    if k is None or k["pid"] != os.getpid() or k["calls"] >= KEEP_CALLS:
+        _discard(keep)
+        k = _KEPT[_name(keep)] = dict(pool=ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")),
+                                      calls=0, pid=os.getpid())
+    k["calls"] += 1
+    return k["pool"]
 
 
-def _discard(kill: bool = False):
-    """Shut the long-lived child down (kill: at once, e.g. after a timeout)."""
-    pool = _KEPT["pool"] if _KEPT["pid"] == os.getpid() else None
-    _KEPT.update(pool=None, calls=0, pid=None)
-    if pool is not None:
+def _name(keep) -> str:
+    return "engine" if keep is True else str(keep)
+
+
+def _discard(keep=True, kill: bool = False):
+    """Shut the long-lived child `keep` down (kill: at once, e.g. after a timeout)."""
+    k = _KEPT.pop(_name(keep), None)
+    if k is not None and k["pid"] == os.getpid():
         if kill:
-            for p in list((pool._processes or {}).values()):
+            for p in list((k["pool"]._processes or {}).values()):
                 p.kill()
-        pool.shutdown(wait=not kill, cancel_futures=True)
+        k["pool"].shutdown(wait=not kill, cancel_futures=True)
 
 
-def run_isolated(fn, *args, timeout: float | None = None, keep: bool = False):
+def discard(keep):
+    """End the kept child `keep` (a benchmark's, once it is done with it)."""
+    _discard(keep)
+
+
+def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = False):
     """fn(*args) in a spawned child process; returns its value or raises EngineError.
 
     fn and args must be picklable (a module-level function and plain data). timeout: seconds
     (default DEFAULT_TIMEOUT); the child is killed when it runs longer. keep: run in this
-    process's long-lived child (the LAMMPS runs: the library is loaded once, not once a run)
-    instead of a fresh one; fn must then leave no state behind (each LAMMPS run opens and
+    process's long-lived child of that name (True: "engine", the LAMMPS runs, whose library is
+    then loaded once, not once a run; "render": the pyvista pictures) instead of a fresh one; fn must then leave no state behind (each LAMMPS run opens and
     closes its own instance). Only a run that succeeded leaves the child for the next: an
     error, a crash, an abort or a timeout ends it and the next call starts a new one, so one
     failing run is still that run's error only and cannot poison the runs after it.
@@ -72,11 +82,11 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool = False):
             out = future.result(timeout=timeout)
         except BrokenProcessPool:
             if keep:
-                _discard()
+                _discard(keep)
             raise EngineError("the engine's process died (crash or abort)") from None
         except TimeoutError:
             if keep:
-                _discard(kill=True)
+                _discard(keep, kill=True)
             else:
                 for p in list(pool._processes.values()):
                     p.kill()
@@ -86,6 +96,6 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool = False):
             pool.shutdown(wait=True)
     if out[0] == "error":
         if keep:  # an engine's failure may poison its process (docs/lammps.md): not reused
-            _discard()
+            _discard(keep)
         raise EngineError(out[1])
     return out[1]

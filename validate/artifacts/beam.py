@@ -129,7 +129,7 @@ def beam_artifacts(scene, out: Path) -> list:
     try:
         if fea is None:
             raise RuntimeError("no FEA field to render under the sites")
-        run_isolated(render_pyvista, lat.x, u, fp, ft, fu, scale, str(pic), timeout=120)
+        run_isolated(render_pyvista, lat.x, u, fp, ft, fu, scale, str(pic), timeout=120, keep="render")
         if not pic.exists() or os.path.getsize(pic) == 0:
             raise RuntimeError("pyvista wrote no picture")
     except Exception as e:  # matplotlib fallback, with the reason on the caption

@@ -34,7 +34,7 @@ def dem_artifacts(scene, out: Path):
         png = out / "bed.png"
         try:
             from ..adapters.child import run_isolated
-            run_isolated(render_bed, str(vtu), str(png), timeout=120)
+            run_isolated(render_bed, str(vtu), str(png), timeout=120, keep="render")
             items.append(("The spheres at the end (pyvista, off-screen)" + note, png))
         except Exception as e:  # no OpenGL context here: a matplotlib picture instead
             _scatter(traj, png, f"pyvista unavailable ({type(e).__name__}: {str(e)[:80]})")

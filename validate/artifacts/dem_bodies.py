@@ -72,7 +72,7 @@ def _render(traj, frames, png, titles) -> str:
     from ..adapters.child import run_isolated
     stack = [(traj.x[k], traj.fields["radius"], np.linalg.norm(traj.v[k], axis=1)) for k in frames]
     try:
-        run_isolated(render_strip, stack, str(png), titles, timeout=180)
+        run_isolated(render_strip, stack, str(png), titles, timeout=180, keep="render")
         return " (pyvista, off-screen; colour: speed)"
     except Exception as e:  # no OpenGL context here
         _scatter_strip(stack, png, titles)

@@ -98,7 +98,7 @@ def peridynamics_artifacts(scene, out: Path):
         png = out / f"{stem}_damage.png"
         title = f"{scene.id}: damage at t = {traj.t[-1] * 1e6:.2f} us (reference)"
         try:
-            run_isolated(_damage_png, traj.x[-1], traj.fields["damage"][-1], str(png), title, timeout=300)
+            run_isolated(_damage_png, traj.x[-1], traj.fields["damage"][-1], str(png), title, timeout=300, keep="render")
             label = "damage (pyvista, off-screen)"
         except Exception as e:  # no off-screen OpenGL: a matplotlib scatter instead, saying why
             _damage_matplotlib(traj.x[-1], traj.fields["damage"][-1], png, title + f" [pyvista failed: {e}]")

@@ -101,19 +101,26 @@ def reference_mlups(size: int, threads: int, variant: str, repeats: int) -> tupl
     return work / np.median(walls) / 1e6, work / np.min(walls) / 1e6
 
 
+_STEPS: dict = {}  # (size, variant) -> lbmpy LatticeBoltzmannStep, kept by the benchmark's child
+
+
 def lbmpy_times_child(size, variants, repeats) -> list:
-    """[(variant, threads, cells x steps, [(wall, cpu)])] of lbmpy at one size, in a child."""
+    """[(variant, threads, cells x steps, [(wall, cpu)])] of lbmpy at one size, in a child. The
+    benchmark's child is kept between its rounds, and each (size, variant) is generated and
+    compiled once there (code generation is not what is timed, and took about 5 s a kernel)."""
     from lbmpy import LBMConfig, LBStencil, Method, Stencil
     from lbmpy.lbstep import LatticeBoltzmannStep
 
     from validate.adapters.lbmpy_engine import kernel_config
     out = []
     for name, threads, avx in variants:
-        step = LatticeBoltzmannStep(domain_size=(size, size), periodicity=(True, True),
-                                    lbm_config=LBMConfig(stencil=LBStencil(Stencil.D2Q9),
-                                                         method=Method.SRT, relaxation_rate=1 / 0.6,
-                                                         compressible=True),
-                                    config=kernel_config(threads, avx), name=f"b{size}")
+        if (size, name) not in _STEPS:
+            _STEPS[size, name] = LatticeBoltzmannStep(
+                domain_size=(size, size), periodicity=(True, True),
+                lbm_config=LBMConfig(stencil=LBStencil(Stencil.D2Q9), method=Method.SRT,
+                                     relaxation_rate=1 / 0.6, compressible=True),
+                config=kernel_config(threads, avx), name=f"b{size}")
+        step = _STEPS[size, name]
         n = steps_for(size * size)
         out.append((name, threads, size * size * n, _times(lambda: step.run(n), repeats)))
     return out
@@ -154,8 +161,8 @@ def _lbmpy_variants(t):
 def mlups(quick: bool) -> dict:
     import importlib.util
 
-    from validate.adapters.child import EngineError, run_isolated
-    sizes = [64, 128] if quick else [256, 1024]
+    from validate.adapters.child import EngineError, discard, run_isolated
+    sizes = [128] if quick else [256, 1024]
     repeats = 1 if quick else 3
     cores = min(2, os.cpu_count() or 1)
     thread_counts = sorted({1, cores})
@@ -180,13 +187,14 @@ def mlups(quick: bool) -> dict:
                 if lbmpy:
                     try:
                         for name, th, work, times in run_isolated(lbmpy_times_child, size, _lbmpy_variants(t),
-                                                                  repeats, timeout=900):
+                                                                  repeats, timeout=900, keep="lbm_mlups"):
                             peer.setdefault((name, th), [work, []])[1].extend(times)
                     except EngineError as e:
                         notes.append(f"lbmpy: n/a ({e})")
                         lbmpy = False
             rows += [_row(size, "reference", v, t, w, ts) for v, (w, ts) in ref.items()]
             rows += [_row(size, "lbmpy", name, th, w, ts) for (name, th), (w, ts) in peer.items()]
+    discard("lbm_mlups")  # its kernels and fields: not kept beyond the benchmark
     for r in rows:
         r["of_roofline"] = r["mlups"] / roof[r["threads"]]
         peers = [q for q in rows if q["engine"] == "lbmpy" and q["size"] == r["size"] and q["threads"] == r["threads"]]

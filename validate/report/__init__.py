@@ -231,13 +231,19 @@ def run_phases(session, phases, beside: bool):
             p, i = owner[k]
             p.on_done(i, outcome)
 
+        ran = [0]
+
+        def task_done(task, res):
+            ran[0] += 1
+            bar.update(1)
+
         try:
             session.drive(plans, timing=timed, on_done=done, on_new=new,
-                          on_task=lambda task, res: bar.update(1), lanes=None if timed else lanes)
+                          on_task=task_done, lanes=None if timed else lanes)
         finally:
             bar.close()
             _BAR["bar"] = None
-        _say(f"[phase] {desc}: {bar.n} tasks in {time.perf_counter() - t0:.1f} s")
+        _say(f"[phase] {desc}: {ran[0]} tasks in {time.perf_counter() - t0:.1f} s")
 
 
 def _correctness(session, ids, scenes, done, out) -> Phase:
