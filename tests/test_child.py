@@ -72,3 +72,25 @@ def test_a_kept_child_serves_many_runs_and_is_replaced_after_a_failure():
     assert run_isolated(_pid, keep=True) not in (a, b, c)
     assert run_isolated(_pid) != run_isolated(_pid), "without keep every run has a fresh child"
     child._discard()
+
+
+def _uses_kept_child(x):
+    return run_isolated(_ok, x, keep=True) + run_isolated(_ok, x, keep="render")
+
+
+def test_a_worker_with_kept_children_exits_when_its_pool_shuts_down():
+    """A spawned worker joins its live children as it exits: its kept children are ended
+    first, or the pool's shutdown (the end of every report) would wait for ever."""
+    import subprocess
+    import sys
+
+    code = ("from concurrent.futures import ProcessPoolExecutor\n"
+            "import multiprocessing as mp\n"
+            "from tests.test_child import _uses_kept_child\n"
+            "if __name__ == '__main__':\n"
+            "    with ProcessPoolExecutor(2, mp_context=mp.get_context('spawn')) as pool:\n"
+            "        print(sum(pool.map(_uses_kept_child, [1, 2, 3, 4])))\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.split()[-1] == "40"  # sum of 2x + 2x over x = 1..4

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import multiprocessing as mp
+import multiprocessing.util
 import os
 import traceback
 from concurrent.futures import ProcessPoolExecutor
@@ -42,6 +43,18 @@ def _pool(keep):
                                       calls=0, pid=os.getpid())
     k["calls"] += 1
     return k["pool"]
+
+
+def _discard_all():
+    for name in list(_KEPT):
+        _discard(name)
+
+
+# A spawned process (a report worker) joins its live children when it exits, before the
+# interpreter's atexit hooks would tell a kept child to stop: end them first. Finalizers with
+# exitpriority >= 0 run before that join, the highest first; 100 puts this one ahead of the
+# call queues' own (10), which close the queue that the stop message travels on.
+mp.util.Finalize(None, _discard_all, exitpriority=100)
 
 
 def _name(keep) -> str:
