@@ -102,12 +102,11 @@ def test_bitpacked_equals_lut_on_a_torus(rule):
                 assert np.array_equal(fast.state()[0], ref), f"{rule}, {threads} threads, generation {g}"
 
 
-@pytest.mark.parametrize("ny, nx, block", [(23, 64, 5), (17, 128, 4), (40, 192, 7), (9, 64, 128),
-                                            (300, 256, 128)])
-def test_blocked_life_kernel_equals_the_general_rule_kernel(ny, nx, block):
-    """The B3/S23 kernel (flat blocks, the rule on the 9-sum mod 8) equals the general
-    born/keep-mask kernel, itself equal to the table above, for one-word rows, blocks that do
-    not divide the height, a block taller than the lattice, and 2 threads (bands of rows)."""
+@pytest.mark.parametrize("ny, nx", [(23, 64), (17, 128), (40, 192), (9, 64), (300, 256), (3, 64), (1, 128)])
+def test_life_kernel_equals_the_general_rule_kernel(ny, nx):
+    """The B3/S23 kernel (groups of four rows, the 8-sum mod 8) equals the general born/keep-mask
+    kernel, itself equal to the table, for one-word rows, heights not a multiple of four (the
+    rows left over go one at a time), fewer rows than a group, and 2 threads (bands of rows)."""
     born, keep, special = B.rule_masks({3}, {2, 3})
     assert special
     cells = P.soup((ny, nx), 0.4, np.random.default_rng(ny))
@@ -117,10 +116,44 @@ def test_blocked_life_kernel_equals_the_general_rule_kernel(ny, nx, block):
     for _ in range(9):
         ref_lut = L.moore_step(ref_lut, R.moore_table({3}, {2, 3}))
     assert np.array_equal(B.unpack(ref), ref_lut)
-    fast = B.run_serial(a.copy(), np.empty_like(a), 9, born, keep, True, block)[0]
+    fast = B.run_serial(a.copy(), np.empty_like(a), 9, born, keep, True)[0]
     assert np.array_equal(fast, ref)
-    two = B.run_threaded(a.copy(), np.empty_like(a), 9, born, keep, True, 2, block)[0]
-    assert np.array_equal(two, ref)
+    if ny >= 4:
+        two = B.run_threaded(a.copy(), np.empty_like(a), 9, born, keep, True, 2)[0]
+        assert np.array_equal(two, ref)
+
+
+@pytest.mark.parametrize("nx", [64, 128])
+@pytest.mark.parametrize("special", [True, False])
+def test_row_ends_wrap_through_the_rotated_ghost_words(nx, special):
+    """Column-strided words: column x is bit x // nw of data word x % nw, so the columns
+    x = b nw - 1 | b nw (the torus seam nx - 1 | 0 for b = 0 or 64, and the row's middle for
+    b = 32) meet only through the ghost words, the end words rotated by one bit (for nx = 64
+    both ghosts are the one word itself). Blinkers across the torus seam (two placements) and
+    across the middle seam oscillate as on the table, keeping 3 cells; so do random cells in
+    the two column pairs at the row's ends, for the B3/S23 kernel and the general one."""
+    born, keep, _ = B.rule_masks({3}, {2, 3})
+    table = R.moore_table({3}, {2, 3})
+    for cols in ([nx - 1, 0, 1], [nx - 2, nx - 1, 0], [nx // 2 - 1, nx // 2, nx // 2 + 1]):
+        cells = np.zeros((8, nx), np.uint8)
+        cells[4, cols] = 1
+        a = B.pack(cells)
+        nw = nx // 64
+        assert a[4, 0] == (a[4, nw] << np.uint64(1)) | (a[4, nw] >> np.uint64(63))
+        assert a[4, nw + 1] == (a[4, 1] >> np.uint64(1)) | (a[4, 1] << np.uint64(63))
+        ref, x = cells, a
+        for g in range(1, 5):
+            ref = L.moore_step(ref, table)
+            x = B.run_serial(x, np.empty_like(x), 1, born, keep, special)[0]
+            assert np.array_equal(B.unpack(x), ref), (cols, g)
+            assert B.popcount(x) == 3
+    cells = P.soup((12, nx), 0.5, np.random.default_rng(nx))
+    cells[:, 2:nx - 2] = 0  # live cells only in the two column pairs at the row ends
+    ref, x = cells, B.pack(cells)
+    for g in range(6):
+        ref = L.moore_step(ref, table)
+        x = B.run_serial(x, np.empty_like(x), 1, born, keep, special)[0]
+        assert np.array_equal(B.unpack(x), ref), g
 
 
 def test_bitpacked_equals_lut_on_the_growing_plane():
@@ -146,9 +179,15 @@ def test_glider_wraps_round_a_torus():
 
 
 def test_pack_round_trip():
-    c = P.soup((5, 192), 0.5, np.random.default_rng(1))
-    assert np.array_equal(B.unpack(B.pack(c)), c)
-    assert B.popcount(B.pack(c)) == c.sum()
+    for nx in (64, 192):
+        c = P.soup((5, nx), 0.5, np.random.default_rng(1))
+        w = B.pack(c)
+        assert w.shape == (5, nx // 64 + 2)
+        assert np.array_equal(B.unpack(w), c)
+        assert B.popcount(w) == c.sum()
+        nw = nx // 64
+        x = np.arange(nx)  # column x: bit x // nw of word 1 + x % nw
+        assert np.array_equal((w[:, 1 + x % nw] >> (x // nw).astype(np.uint64)) & np.uint64(1), c)
 
 
 @pytest.mark.parametrize("name", sorted(P.NAMED))

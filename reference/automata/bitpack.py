@@ -1,23 +1,15 @@
 """Bit-packed storage of Life (64 cells per uint64 word) and the rule masks of the numba
 kernels (reference.automata.kernels, imported on first use so that loading the method does
-not load numba)."""
+not load numba).
+
+Layout (chapter 10.3; the kernels' docstring says why): words (ny, nw + 2), nw = nx / 64,
+column-strided -- bit b of word 1 + k is column b nw + k -- with a ghost word at each end of a
+row: word 0 = word nw rotated left one bit, word nw + 1 = word 1 rotated right one bit."""
 from __future__ import annotations
 
 import numpy as np
 
 _K = {}
-BLOCK = 128  # rows a block of the B3/S23 kernel: its hsum scratch, 2 x 130 rows, stays in L2
-
-
-def scratch(nw, block=BLOCK):
-    """The B3/S23 kernel's hsum scratch: two ((block + 2) nw,) uint64 views of one buffer, the
-    second 40 words (320 bytes) past the end of the first so that the two streams (and the
-    rows of the lattice, 512-byte multiples apart) do not share their low 12 address bits (a
-    load that looks like it aliases a recent store 4 KiB away waits for it; two separate
-    allocations measured 5.8e10 against 6.2e10 cell updates/s with 128-row blocks, one run)."""
-    m = (block + 2) * nw
-    buf = np.empty(2 * m + 40, np.uint64)
-    return buf[:m], buf[m + 40:]
 
 
 def kernels():
@@ -31,19 +23,19 @@ def kernels():
     return _K
 
 
-def run_serial(a, b, n, born, keep, special, block=BLOCK):
+def run_serial(a, b, n, born, keep, special):
     """n generations on one thread: one compiled call a generation (a few microseconds of
-    Python against the generation's 0.1-1 ms). Returns (current, spare)."""
+    Python against the generation's 0.1-1 ms). a, b (ny, nw + 2) words. Returns (current,
+    spare)."""
     band = kernels()["band"]
     buf = np.empty((3, 2, a.shape[1]), np.uint64)
-    h0, h1 = scratch(a.shape[1], block)
     for _ in range(n):
-        band(a, b, 0, a.shape[0], born, keep, special, buf, h0, h1)
+        band(a, b, 0, a.shape[0], born, keep, special, buf)
         a, b = b, a
     return a, b
 
 
-def run_threaded(a, b, n, born, keep, special, threads, block=BLOCK):
+def run_threaded(a, b, n, born, keep, special, threads):
     """n generations with `threads` Python threads, each running the compiled `band` on its
     share of the rows (numba releases the GIL), a barrier after every generation so that no
     row is read before the generation that writes it is complete. Returns (current, spare)."""
@@ -51,16 +43,15 @@ def run_threaded(a, b, n, born, keep, special, threads, block=BLOCK):
     from concurrent.futures import ThreadPoolExecutor
 
     band = kernels()["band"]
-    ny, nw = a.shape
+    ny, w = a.shape
     edges = np.linspace(0, ny, threads + 1).astype(int)
     barrier = threading.Barrier(threads)
 
     def work(k):
-        buf = np.empty((3, 2, nw), np.uint64)
-        h0, h1 = scratch(nw, block)
+        buf = np.empty((3, 2, w), np.uint64)
         src, dst = a, b
         for _ in range(n):
-            band(src, dst, edges[k], edges[k + 1], born, keep, special, buf, h0, h1)
+            band(src, dst, edges[k], edges[k + 1], born, keep, special, buf)
             barrier.wait()
             src, dst = dst, src
 
@@ -80,19 +71,28 @@ def rule_masks(births, survivals):
 
 
 def pack(cells: np.ndarray) -> np.ndarray:
-    """(ny, nx) 0/1 -> (ny, nx // 64) uint64, bit b of word w = column 64 w + b."""
+    """(ny, nx) 0/1, nx a multiple of 64 -> (ny, nx / 64 + 2) uint64: bit b of word 1 + k =
+    column b nw + k, and the two ghost words."""
     ny, nx = cells.shape
-    by = np.packbits(cells.astype(np.uint8), axis=1, bitorder="little")
-    return np.ascontiguousarray(by).view("<u8").reshape(ny, nx // 64).astype(np.uint64)
+    nw = nx // 64
+    by = np.packbits(cells.astype(np.uint8).reshape(ny, 64, nw).transpose(0, 2, 1), axis=2,
+                     bitorder="little")  # (ny, nw, 8): word k's bits b = columns b nw + k
+    words = np.empty((ny, nw + 2), np.uint64)
+    words[:, 1:nw + 1] = np.ascontiguousarray(by).view("<u8").reshape(ny, nw)
+    one, s63 = np.uint64(1), np.uint64(63)
+    words[:, 0] = (words[:, nw] << one) | (words[:, nw] >> s63)
+    words[:, nw + 1] = (words[:, 1] >> one) | (words[:, 1] << s63)
+    return words
 
 
 def unpack(words: np.ndarray) -> np.ndarray:
-    """(ny, nw) uint64 -> (ny, 64 nw) uint8."""
-    ny, nw = words.shape
-    by = np.ascontiguousarray(words.astype("<u8")).view(np.uint8).reshape(ny, nw * 8)
-    return np.unpackbits(by, axis=1, bitorder="little")
+    """(ny, nw + 2) uint64 -> (ny, 64 nw) uint8 (the ghosts dropped)."""
+    ny, nw = words.shape[0], words.shape[1] - 2
+    by = np.ascontiguousarray(words[:, 1:nw + 1].astype("<u8")).view(np.uint8).reshape(ny, nw, 8)
+    bits = np.unpackbits(by, axis=2, bitorder="little")  # (ny, nw, 64): [j, k, b]
+    return np.ascontiguousarray(bits.transpose(0, 2, 1)).reshape(ny, 64 * nw)
 
 
 def popcount(words: np.ndarray) -> int:
-    """Number of live cells."""
-    return int(np.unpackbits(np.ascontiguousarray(words).view(np.uint8)).sum())
+    """Number of live cells (the ghosts, copies, not counted)."""
+    return int(np.unpackbits(np.ascontiguousarray(words[:, 1:-1]).view(np.uint8)).sum())

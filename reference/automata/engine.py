@@ -2,7 +2,8 @@
 
 LutEngine: the look-up-table engine (reference.automata.lut) for every rule, Moore or
 Margolus, on uint8 cells (..., ny, nx). BitEngine: bit-packed Life (reference.automata.kernels),
-Moore rules only, (ny, nx / 64) uint64 words.
+Moore rules only, (ny, nx / 64 + 2) uint64 words (column-strided, two ghost words a row:
+reference.automata.bitpack).
 
 Both keep `origin` = (oy, ox), the plane coordinates of cell [0, 0] (always (0, 0) on the torus),
 and `t`, the steps taken. On the plane the lattice is a torus whose border is kept empty: before
@@ -108,10 +109,10 @@ class BitEngine:
         cols = K.unpack(np.bitwise_or.reduce(self.a, axis=0)[None, :])[0] != 0
         d = empty_border(rows, cols)
         if d == 0:
-            by = GROW
-            self.a = np.pad(self.a, ((by, by), (1, 1)))  # one word = 64 columns a side
+            # columns are strided across the words (bitpack), so a row grows by repacking
+            cells, self.origin = grow(K.unpack(self.a), self.origin)
+            self.a = K.pack(cells)
             self.b = np.empty_like(self.a)
-            self.origin = (self.origin[0] - by, self.origin[1] - 64)
             return self._room()
         return d
 
