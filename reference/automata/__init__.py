@@ -356,8 +356,9 @@ def extent(scene):
 def resources(scene) -> Resources:
     """Peak memory from the scene keys: the look-up-table engine holds the uint8 cells, an int16
     index and a few uint8 temporaries (about 12 B a cell); the bit-packed one two buffers of
-    1 bit a cell and the 1 B a cell unpacked state at a sample; kept states add one lattice a
-    sample; 'all_states' holds 2^n lattices."""
+    1 bit a cell plus two ghost words a row (reference.automata.bitpack) and the 1 B a cell
+    unpacked state at a sample; kept states add one lattice a sample; 'all_states' holds 2^n
+    lattices."""
     g, tm, ini = scene.geometry, scene.time, scene.initial
     ny, nx = extent(scene)
     cells = float(ny) * float(nx)
@@ -365,7 +366,7 @@ def resources(scene) -> Resources:
         n = g["nx"] * g["ny"]
         return Resources(12.0 * 2.0 ** min(n, 64) * n, 1, ("geometry.nx", "geometry.ny"),
                          f"every state of a {g['ny']} x {g['nx']} torus", ("time.steps",))
-    per = 12.0 if tm["implementation"] == "lut" else 1.25
+    per = 12.0 if tm["implementation"] == "lut" else 1.0 + 0.25 * (nx + 128) / nx
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")
