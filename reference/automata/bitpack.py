@@ -70,6 +70,19 @@ def rule_masks(births, survivals):
     return born, keep, (set(births), set(survivals)) == ({3}, {2, 3})
 
 
+def spare(words: np.ndarray) -> np.ndarray:
+    """An uninitialised array like `words` (the other buffer of the generation swap) starting
+    32 bytes below it modulo 4 KiB. Two plain allocations of a 4096^2 lattice land 16 bytes
+    apart modulo 4 KiB, where a load and an older store of the same word index look alike to
+    the CPU's 4 KiB-aliasing check. Placed -32 bytes apart the B3/S23 kernel ran faster in four
+    of five interleaved runs (median 6.0-7.7e10 against 5.4-6.8e10 cell updates/s, 4096^2, load
+    2-2.4; the fifth 5.9e10 against 6.9e10); the old shifted-word kernel gained nothing."""
+    n = words.size
+    buf = np.empty(n + 512, np.uint64)
+    off = ((words.ctypes.data - 32 - buf.ctypes.data) % 4096) // 8
+    return buf[off:off + n].reshape(words.shape)
+
+
 def pack(cells: np.ndarray) -> np.ndarray:
     """(ny, nx) 0/1, nx a multiple of 64 -> (ny, nx / 64 + 2) uint64: bit b of word 1 + k =
     column b nw + k, and the two ghost words."""

@@ -86,7 +86,7 @@ class BitEngine:
         self.s, self.origin, self.t, self.threads = system, tuple(origin), t, threads
         self.K = K.kernels()
         self.a = K.pack(cells) if words is None else words
-        self.b = np.empty_like(self.a)
+        self.b = K.spare(self.a)
         self.born, self.keep, self.special = K.rule_masks(system.births, system.survivals)
 
     def _run(self, k):
@@ -112,7 +112,7 @@ class BitEngine:
             # columns are strided across the words (bitpack), so a row grows by repacking
             cells, self.origin = grow(K.unpack(self.a), self.origin)
             self.a = K.pack(cells)
-            self.b = np.empty_like(self.a)
+            self.b = K.spare(self.a)
             return self._room()
         return d
 
