@@ -306,7 +306,8 @@ def test_a_scene_without_a_rule_is_refused():
 def test_resources_scale_and_refuse(monkeypatch):
     small, big = A.resources(scene(n=64)), A.resources(scene(n=4096, time__implementation="bitpacked"))
     assert small.bytes == pytest.approx(12 * 64 * 64)
-    assert big.bytes == pytest.approx(4096 ** 2 + 2 * 4096 * (64 + 2) * 8)  # 1 B a cell + 2 x (64 + 2 ghost) words a row
+    # 1 B a cell unpacked + two buffers of 64 + 2 (ghost) words a row
+    assert big.bytes == pytest.approx(4096 ** 2 + 2 * 4096 * (64 + 2) * 8)
     plane = A.resources(scene(boundary="plane", steps=1000))
     assert plane.bytes > 12 * (64 + 2000) ** 2 and plane.keys[0] == "geometry.nx"
     monkeypatch.setenv("PARTIVAL_MEMORY_BUDGET", "1M")

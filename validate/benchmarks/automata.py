@@ -7,8 +7,9 @@ table: Life, the billiard-ball and HPP Margolus rules and the lattice gases side
 Ceiling: the STREAM-style copy of validate.benchmarks.lattice_gas.bandwidth (the same function:
 1 GiB, best of 9, bytes = read + write). A bit-packed Life cell update moves 1 bit in and 1 bit
 out: 0.25 bytes (the two ghost words a row of reference.automata.bitpack, 2 in 66 words at
-4096 columns, are not counted); fraction of the ceiling = 0.25 B x rate / copy bandwidth. The 4096^2 lattice
-(2 MiB a buffer) sits in the caches, so a fraction above 1 is possible in principle.
+4096 columns, are not counted); fraction of the ceiling = 0.25 B x rate / copy bandwidth. The
+4096^2 lattice (2 MiB a buffer) sits in the caches, so a fraction above 1 is possible in
+principle.
 
 Peers, timed as they are used: lifelib advances the soup on its plane (the soup's edges spread
 a little; its rate counts the torus's 4096^2 cells a generation, as for the others); bgolly runs
