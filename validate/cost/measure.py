@@ -94,8 +94,22 @@ def uncached(engine: str):
 
 
 def _children_cpu() -> float:
+    """CPU seconds of this process's children: the ended ones (getrusage) and the live ones
+    (/proc/<pid>/stat utime + stime: the worker's kept LAMMPS child never ends)."""
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return ru.ru_utime + ru.ru_stime
+    total = ru.ru_utime + ru.ru_stime
+    tick = os.sysconf("SC_CLK_TCK")
+    try:
+        kids = _children(os.getpid())
+    except OSError:
+        return total
+    for pid in kids:
+        try:
+            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except (OSError, ValueError, IndexError):
+            pass
+    return total
 
 
 def _children(pid: int) -> list[int]:
@@ -130,6 +144,12 @@ class ChildPeak(threading.Thread):
 
     def run(self):
         me = os.getpid()
+        try:  # a kept child's VmHWM holds its earlier runs' peak: start from its present size
+            for pid in _children(me):
+                with open(f"/proc/{pid}/clear_refs", "w") as f:
+                    f.write("5")
+        except OSError:
+            pass
         while not self._done.is_set():
             try:
                 for pid in _children(me):
@@ -193,6 +213,30 @@ def judge(scene, judges: dict):
             judges.clear()
         judges[key] = Runs(scene).partner(wp)
     return judges[key]
+
+
+def judge_runs(problem, quick: bool) -> list[tuple]:
+    """(scene, engine) of every judge's run the problem's planned points will ask for (heavy
+    routes left out), each once: the report runs them beforehand, in its parallel phase, into
+    the trajectory store, where judge() finds them (they are not timed)."""
+    from .. import cache
+    out, seen = [], set()
+    for route in problem.mode(quick).routes:
+        if route.na or route.heavy or not route.against:
+            continue
+        values = route.plan(quick)
+        base = route_scene(route, values)
+        if unavailable(route, base):
+            continue
+        for v in values:
+            s = base.override(route.point_sets(v))
+            wp = s.workprecision
+            j = s.override(dict(wp["against_set"]))
+            key = cache.trajectory_key(j, wp["against"])
+            if key not in seen:
+                seen.add(key)
+                out.append((j, wp["against"]))
+    return out
 
 
 def measure_point(problem, route, scene, value, repeats: int, warm: bool, judges=None, in_child=None):
