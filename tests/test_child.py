@@ -94,3 +94,16 @@ def test_a_worker_with_kept_children_exits_when_its_pool_shuts_down():
                        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     assert p.returncode == 0, p.stderr
     assert p.stdout.split()[-1] == "40"  # sum of 2x + 2x over x = 1..4
+
+
+def _prints():
+    print("Compiling... (an engine talking on stdout)")
+    os.write(1, b"and at the C level\n")
+    return 7
+
+
+def test_what_a_child_prints_goes_to_stderr_not_into_the_json_on_stdout(capfd):
+    assert run_isolated(_prints) == 7
+    out, err = capfd.readouterr()
+    assert "Compiling" not in out and "C level" not in out
+    assert "Compiling" in err and "C level" in err

@@ -4,6 +4,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import multiprocessing.util
 import os
+import sys
 import traceback
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -14,6 +15,10 @@ class EngineError(RuntimeError):
 
 
 def _call(fn, args):
+    # the child's stdout is the parent's: an engine that prints (lifelib's "Compiling...") would
+    # break `--json`; its output goes to stderr (results travel back on the pipe)
+    sys.stdout.flush()
+    os.dup2(2, 1)
     try:
         return ("ok", fn(*args))
     except BaseException as e:  # report everything the engine raised, with its type
