@@ -72,7 +72,8 @@ def run_script(setup: list[str], chunks: int, steps: int, gather: dict, timeout=
     """
     if ranks() > 1:
         return run_mpi(setup, chunks, steps, gather, ranks(), timeout)
-    return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout, keep=True)
+    keep = os.environ.get("PARTIVAL_LAMMPS_FRESH") != "1"  # 1: a fresh child, start-up included
+    return run_isolated(_script_in_child, setup, chunks, steps, gather, timeout=timeout, keep=keep)
 
 
 def mpi_env() -> dict:

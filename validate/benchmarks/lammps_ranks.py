@@ -4,6 +4,9 @@ beam, peridynamics, SPH), and how far the two runs' positions differ.
 Each scene runs with 1 and with 2 ranks in the same process run (median of `repeats` of the
 whole engine call, input writing and start-up included), so the ratio is measured side by side
 on one machine; the machine's load is what it is (the report states the cores). Never a test.
+The one-rank runs here start a fresh child each (PARTIVAL_LAMMPS_FRESH), as `mpiexec` starts
+its ranks: both sides pay the start-up. The suite's own one-rank runs keep their child
+(validate.adapters.child), so there `--np 2` also pays about a second of start-up a run more.
 """
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ SCENES = [
 def _run(scene, n, repeats):
     from ..adapters import get
     os.environ["PARTIVAL_LAMMPS_NP"] = str(n)
+    os.environ["PARTIVAL_LAMMPS_FRESH"] = "1"
     walls, traj = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -38,7 +42,7 @@ def _run(scene, n, repeats):
 def lammps_ranks(quick: bool):
     from ..adapters import get
     from ..cases import load
-    saved = os.environ.get("PARTIVAL_LAMMPS_NP")
+    saved, fresh = os.environ.get("PARTIVAL_LAMMPS_NP"), os.environ.get("PARTIVAL_LAMMPS_FRESH")
     rows, notes = [], []
     try:
         for cid, full, fast in SCENES:
@@ -54,14 +58,17 @@ def lammps_ranks(quick: bool):
             rows.append(dict(case=cid, method=scene.method, particles=int(a.x.shape[1]), wall_1_s=t1,
                              wall_2_s=t2, speedup=t1 / t2, max_rel_position_difference=diff))
     finally:
-        if saved is None:
-            os.environ.pop("PARTIVAL_LAMMPS_NP", None)
-        else:
-            os.environ["PARTIVAL_LAMMPS_NP"] = saved
+        for name, value in (("PARTIVAL_LAMMPS_NP", saved), ("PARTIVAL_LAMMPS_FRESH", fresh)):
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
     notes.append(f"{os.cpu_count()} cores on this machine, load average {os.getloadavg()[0]:.2f} at the end; "
                  "the 2-rank runs decompose the box in two (LAMMPS's default processor grid)")
     notes.append("positions agree to round-off where the sums only change order (peridynamics, SPH, the pair "
                  "impacts of DEM); the beam is a minimisation stopped at a tolerance; a poured bed is chaotic, "
                  "so round-off grows there (DEM pour)")
+    notes.append("both walls include the start-up: the 1-rank runs here start a fresh child each, as mpiexec "
+                 "starts its ranks; the suite's own 1-rank runs keep their child and skip it (about 1 s a run)")
     return dict(columns=["case", "method", "particles", "wall_1_s", "wall_2_s", "speedup",
                          "max_rel_position_difference"], rows=rows, notes=notes)
