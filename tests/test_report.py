@@ -136,3 +136,19 @@ def test_figures_are_drawn_in_parallel_after_the_pages_and_only_when_changed(tmp
         R._DRAWS["defer"] = False
     assert R._draw_figures(2) == 1
     assert [p.read_text() for p in pngs[:2]] == ["figure 0", "changed"]
+
+
+def test_a_figure_is_not_redrawn_when_only_its_rows_provenance_changed(tmp_path):
+    """Rows answered from the store carry reused/revision/computed_at: the same figure."""
+    from functools import partial
+
+    from validate import report as R
+
+    png = tmp_path / "f.png"
+    row = dict(case="c", error=0.1)
+    R._figure(partial(_write_png, png, "first"), png, "test", [row])
+    R._figure(partial(_write_png, png, "again"), png, "test",
+              [dict(row, reused=True, revision="abc", computed_at="2026-12-17T00:00:00Z")])
+    assert png.read_text() == "first"
+    R._figure(partial(_write_png, png, "changed"), png, "test", [dict(row, error=0.2)])
+    assert png.read_text() == "changed"

@@ -376,7 +376,7 @@ def _figure(draw, png: Path, *what, code=("validate.report.figures",)):
     While the pages are written the drawing is deferred (_draw_figures draws them in parallel);
     draw must then hold its own arguments (functools.partial, not a lambda over a loop)."""
     from .. import cache
-    key = cache.digest(dict(what=what, code=cache.code_hash(tuple(code))))
+    key = cache.digest(dict(what=_drawn_from(what), code=cache.code_hash(tuple(code))))
     mark = png.with_name(f".{png.name}.key")
     if png.is_file() and mark.is_file() and mark.read_text() == key:
         return
@@ -385,6 +385,19 @@ def _figure(draw, png: Path, *what, code=("validate.report.figures",)):
         return
     draw()
     atomic_write(mark, key)
+
+
+PROVENANCE = ("reused", "revision", "computed_at", "from_store")  # where a row came from, not what it says
+
+
+def _drawn_from(obj):
+    """What a figure shows: its rows less their provenance (a row reused from the store draws
+    the same figure as the run that made it)."""
+    if isinstance(obj, dict):
+        return {k: _drawn_from(v) for k, v in obj.items() if k not in PROVENANCE}
+    if isinstance(obj, (list, tuple)):
+        return [_drawn_from(v) for v in obj]
+    return obj
 
 
 def _draw_one(i: int):

@@ -113,6 +113,8 @@ def cost_tasks(quick: bool, session=None) -> list:
     file, overrides, judge) and the values they plan, each route's engine (name, version, the
     code it runs) and its judges' code, the cost code, the machine and packages (these are
     timings), cases/data."""
+    import inspect
+
     from .. import cache
     from ..cost.measure import route_key, route_scene
     from ..execute import Task
@@ -125,7 +127,10 @@ def cost_tasks(quick: bool, session=None) -> list:
         if session is not None and session.cache is not None:
             key = cache.digest(dict(
                 v=cache.VERSION, what="cost", name=name, quick=quick, data=cache.data_hash(),
-                code=cache.code_hash(("validate.report.cost",)), machine=machine(),
+                # what the task runs (the cost package and the task's own text), not how the
+                # pages are written: editing those does not re-time the routes
+                code=cache.code_hash(("validate.cost",)), task=cache.digest(inspect.getsource(fn)),
+                machine=machine(),
                 packages=environment()["packages"],
                 routes=[dict(key=route_key(r), name=r.name, values=r.plan(quick), heavy=r.heavy,
                              engine=cache.engine_identity(r.engine, route_scene(r)),
