@@ -62,16 +62,19 @@ def sums(fs, o):
 
 
 @nb.njit(cache=True, inline="always", **FAST)
+def full_add(a, b, c):
+    """(sum, carry) of three bits, bitwise: the carry-save adder both rules' sums are made of."""
+    u = a ^ b
+    return u ^ c, (a & b) | (c & u)
+
+
+@nb.njit(cache=True, inline="always", **FAST)
 def life(a0, a1, t, c, x, b0, b1):
     """B3/S23 from the 3-cell sums (a0, a1) above and (b0, b1) below, the 2-cell sum (t, c) of
     the row's own neighbours and the cells x: n = a + b + (t, c) mod 8 (n <= 8), next =
     (n in {2, 3}) & (n0 | alive)."""
-    u = a0 ^ b0
-    n0 = u ^ t
-    k0 = (a0 & b0) | (t & u)
-    v = a1 ^ b1
-    y = v ^ c
-    yc = (a1 & b1) | (c & v)
+    n0, k0 = full_add(a0, b0, t)
+    y, yc = full_add(a1, b1, c)
     return (y ^ k0) & ~yc & (n0 | x)
 
 
@@ -144,12 +147,8 @@ def hsum(row, s0, s1):
 @nb.njit(cache=True, inline="always", **FAST)
 def nine_sum(a0, a1, b0, b1, c0, c1):
     """4 bits (x0, h0, h1, h2) of the sum of three 2-bit numbers (carry-save adders)."""
-    t = a0 ^ b0
-    x0 = t ^ c0
-    k0 = (a0 & b0) | (c0 & t)
-    t = a1 ^ b1
-    y0 = t ^ c1
-    y1 = (a1 & b1) | (c1 & t)
+    x0, k0 = full_add(a0, b0, c0)
+    y0, y1 = full_add(a1, b1, c1)
     h0 = y0 ^ k0
     cr = y0 & k0
     return x0, h0, y1 ^ cr, y1 & cr
