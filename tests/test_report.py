@@ -94,9 +94,15 @@ def test_workprecision_times_the_same_physics_once_across_cases(tmp_path, monkey
     for p, q in zip(first, second):
         assert q["case"] == b.id and (q["median_s"], q["min_s"]) == (p["median_s"], p["min_s"])
         assert q["error"] == p["error"]  # the same quantity on the same trajectory
-    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "other"))  # no store: timed again
+    import time
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES_SINCE", repr(time.time() + 1))  # --force: re-timed
     third = wpm.workprecision(b, engines=["reference"])
     assert len(calls) > 0 and {r["timed_in"] for r in third} == {b.id}
+    monkeypatch.delenv("PARTIVAL_TRAJECTORIES_SINCE")
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "other"))  # no store: timed again
+    n = len(calls)
+    fourth = wpm.workprecision(b, engines=["reference"])
+    assert len(calls) > n and {r["timed_in"] for r in fourth} == {b.id}
 
 
 def _write_png(path, text):
@@ -152,3 +158,26 @@ def test_a_figure_is_not_redrawn_when_only_its_rows_provenance_changed(tmp_path)
     assert png.read_text() == "first"
     R._figure(partial(_write_png, png, "changed"), png, "test", [dict(row, error=0.2)])
     assert png.read_text() == "changed"
+
+
+def test_force_answers_only_with_what_this_run_kept(tmp_path, monkeypatch):
+    """--force: the trajectory store (the checks' runs, the kept timed runs, the judges) answers
+    only with what this run wrote, so every engine run and every timing is made again."""
+    import os
+
+    from validate import cache
+    from validate.session import Session
+
+    with Session(store=Store(tmp_path / "s"), force=True, trajectories=True) as s:
+        since = s.env["PARTIVAL_TRAJECTORIES_SINCE"]
+    with Session(store=Store(tmp_path / "s"), reuse=True, trajectories=True) as s:
+        assert "PARTIVAL_TRAJECTORIES_SINCE" not in s.env
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "t"))
+    cache.save_trajectory("old", {"made": "before"})
+    old = tmp_path / "t" / "old.pkl"
+    os.utime(old, (float(since) - 10, float(since) - 10))
+    assert cache.load_trajectory("old") == {"made": "before"}
+    monkeypatch.setenv("PARTIVAL_TRAJECTORIES_SINCE", since)
+    assert cache.load_trajectory("old") is None
+    cache.save_trajectory("new", {"made": "now"})
+    assert cache.load_trajectory("new") == {"made": "now"}

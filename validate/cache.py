@@ -261,10 +261,16 @@ def trajectory_dir() -> Path | None:
 
 
 def load_trajectory(key: str):
+    """A kept trajectory (or kept timed runs), None when there is none. Under `--force`
+    (PARTIVAL_TRAJECTORIES_SINCE: the run's start, seconds since the epoch) only what this run
+    kept answers: every engine run and every timing is made again."""
     d = trajectory_dir()
     if d is None:
         return None
+    since = os.environ.get("PARTIVAL_TRAJECTORIES_SINCE")
     try:
+        if since is not None and (d / f"{key}.pkl").stat().st_mtime < float(since):
+            return None
         with open(d / f"{key}.pkl", "rb") as f:
             return pickle.load(f)
     except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):

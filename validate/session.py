@@ -3,6 +3,7 @@ the environment every task runs in (MPI ranks for LAMMPS, the trajectory store).
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 from . import cache
@@ -26,6 +27,8 @@ class Session:
             from .report.env import git_revision
             self.cache = cache.Cache(Path(store.root) / "cache", git_revision(), force)
         self.traj_dir = Path(store.root) / "trajectories" if (store is not None and trajectories) else None
+        if force and self.traj_dir is not None:  # kept runs answer only if this run made them
+            self.env["PARTIVAL_TRAJECTORIES_SINCE"] = repr(time.time())
         self.pool = make_pool(jobs, scheduler, isolate=timeout is not None)
         self.tasks = 0
 

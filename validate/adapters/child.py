@@ -87,10 +87,11 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = Fal
     fn and args must be picklable (a module-level function and plain data). timeout: seconds
     (default DEFAULT_TIMEOUT); the child is killed when it runs longer. keep: run in this
     process's long-lived child of that name (True: "engine", the LAMMPS runs, whose library is
-    then loaded once, not once a run; "render": the pyvista pictures) instead of a fresh one; fn must then leave no state behind (each LAMMPS run opens and
-    closes its own instance). Only a run that succeeded leaves the child for the next: an
-    error, a crash, an abort or a timeout ends it and the next call starts a new one, so one
-    failing run is still that run's error only and cannot poison the runs after it.
+    then loaded once, not once a run; "render": the pyvista pictures) instead of a fresh one;
+    fn must then leave no state behind (each LAMMPS run opens and closes its own instance).
+    Only a run that succeeded leaves the child for the next: an error, a crash, an abort or a
+    timeout ends it and the next call starts a new one, so one failing run is still that
+    run's error only and cannot poison the runs after it.
     """
     timeout = DEFAULT_TIMEOUT if timeout is None else timeout
     pool = _pool(keep)
