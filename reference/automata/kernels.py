@@ -139,9 +139,7 @@ def hsum(row, s0, s1):
     """(s0, s1)[k]: bits of the sum of each cell and its two row neighbours, k = 1 .. nw (row
     (nw + 2,) with its ghosts: no wrap test)."""
     for k in range(1, row.shape[0] - 1):
-        l, x, r = row[k - 1], row[k], row[k + 1]
-        t = l ^ x
-        s0[k], s1[k] = t ^ r, (l & x) | (r & t)
+        s0[k], s1[k] = full_add(row[k - 1], row[k], row[k + 1])
 
 
 @nb.njit(cache=True, inline="always", **FAST)
@@ -169,8 +167,7 @@ def row_rule(a0, a1, b0, b1, c0, c1, mid, out, born, keep):
     for k in range(1, nw + 1):
         x0, h0, h1, h2 = nine_sum(a0[k], a1[k], b0[k], b1[k], c0[k], c1[k])
         out[k] = mux(mid[k], rule_of(x0, h0, h1, h2, keep), rule_of(x0, h0, h1, h2, born))
-    out[0] = (out[nw] << ONE) | (out[nw] >> S63)
-    out[nw + 1] = (out[1] >> ONE) | (out[1] << S63)
+    ghost_row(out, np.uint64(0), np.uint64(nw))
 
 
 @nb.njit(cache=True, **FAST)
