@@ -71,7 +71,7 @@ def test_a_kept_child_serves_many_runs_and_is_replaced_after_a_failure():
         run_isolated(_hang, timeout=2, keep=True)
     assert run_isolated(_pid, keep=True) not in (a, b, c)
     assert run_isolated(_pid) != run_isolated(_pid), "without keep every run has a fresh child"
-    child._discard()
+    child.discard()
 
 
 def _uses_kept_child(x):

@@ -281,9 +281,9 @@ def test_judges_run_beforehand_are_what_the_timed_points_ask_for(tmp_path, monke
     monkeypatch.setenv("PARTIVAL_TRAJECTORIES", str(tmp_path / "traj"))
     problem = cost.problems()["cantilever"]
     runs = M.judge_runs(problem, quick=True)
-    assert runs and {e for _, e in runs} == {"skfem"}
-    assert len({id(s) for s, _ in runs}) == len(runs)
-    for scene, engine in runs:
+    assert runs and {e for _, e, _ in runs} == {"skfem"}
+    assert len({k for *_, k in runs}) == len(runs)
+    for scene, engine, _ in runs:
         prejudge(scene, engine)
     from validate import cache
     monkeypatch.setattr(cache, "save_trajectory", lambda *a: pytest.fail("a judge ran again in a timed point"))

@@ -223,6 +223,7 @@ def flux_tables(lat: Lattice) -> tuple[np.ndarray, np.ndarray]:
 # 16) and of the moving walls (up to 16), in every engine
 FORCE_STREAM, WALL_STREAM = 1, 17
 
+
 def splitmix64(z: np.ndarray) -> np.ndarray:
     """SplitMix64 finaliser (Steele, Lea & Flood 2014) of uint64 counters, elementwise."""
     z = (z + np.uint64(0x9E3779B97F4A7C15)) & M64

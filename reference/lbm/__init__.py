@@ -233,7 +233,6 @@ def simulate(scene) -> Trajectory:
     total = n_steps(scene, lat)
     f, U = initial_state(scene, lat)
     advance = _advance(lat, tm["kernel"])
-    notes = []
     every = tm["sample_every"] or total
     chunk = math.gcd(every, tm["check_every"]) if tm["sample_every"] else tm["check_every"]
     setup = time.perf_counter() - t0
@@ -266,7 +265,7 @@ def simulate(scene) -> Trajectory:
                                 mlups=lat.nx * lat.ny * done / max(run_s, 1e-12) / 1e6,
                                 terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms],
                                 kernel=tm["kernel"],
-                                notes=notes,
+                                notes=[],  # the key stays: the engine has nothing to add now
                                 pressure=list(lat.pressure) if lat.pressure is not None else None))
 
 

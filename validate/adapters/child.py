@@ -43,7 +43,7 @@ def _pool(keep):
         return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
     k = _KEPT.get(_name(keep))
     if k is None or k["pid"] != os.getpid() or k["calls"] >= KEEP_CALLS:
-        _discard(keep)
+        discard(keep)
         k = _KEPT[_name(keep)] = dict(pool=ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")),
                                       calls=0, pid=os.getpid())
     k["calls"] += 1
@@ -52,7 +52,7 @@ def _pool(keep):
 
 def _discard_all():
     for name in list(_KEPT):
-        _discard(name)
+        discard(name)
 
 
 # A spawned process (a report worker) joins its live children when it exits, before the
@@ -66,19 +66,15 @@ def _name(keep) -> str:
     return "engine" if keep is True else str(keep)
 
 
-def _discard(keep=True, kill: bool = False):
-    """Shut the long-lived child `keep` down (kill: at once, e.g. after a timeout)."""
+def discard(keep=True, kill: bool = False):
+    """Shut the long-lived child `keep` down (kill: at once, e.g. after a timeout; a benchmark
+    ends its own once it is done with it)."""
     k = _KEPT.pop(_name(keep), None)
     if k is not None and k["pid"] == os.getpid():
         if kill:
             for p in list((k["pool"]._processes or {}).values()):
                 p.kill()
         k["pool"].shutdown(wait=not kill, cancel_futures=True)
-
-
-def discard(keep):
-    """End the kept child `keep` (a benchmark's, once it is done with it)."""
-    _discard(keep)
 
 
 def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = False):
@@ -101,11 +97,11 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = Fal
             out = future.result(timeout=timeout)
         except BrokenProcessPool:
             if keep:
-                _discard(keep)
+                discard(keep)
             raise EngineError("the engine's process died (crash or abort)") from None
         except TimeoutError:
             if keep:
-                _discard(keep, kill=True)
+                discard(keep, kill=True)
             else:
                 for p in list(pool._processes.values()):
                     p.kill()
@@ -115,6 +111,6 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = Fal
             pool.shutdown(wait=True)
     if out[0] == "error":
         if keep:  # an engine's failure may poison its process (docs/lammps.md): not reused
-            _discard(keep)
+            discard(keep)
         raise EngineError(out[1])
     return out[1]

@@ -216,8 +216,8 @@ def judge(scene, judges: dict):
 
 
 def judge_runs(problem, quick: bool) -> list[tuple]:
-    """(scene, engine) of every judge's run the problem's planned points will ask for (heavy
-    routes left out), each once: the report runs them beforehand, in its parallel phase, into
+    """(scene, engine, trajectory key) of every judge's run the problem's planned points will
+    ask for (heavy routes left out), each once: the report runs them beforehand, in its parallel phase, into
     the trajectory store, where judge() finds them (they are not timed)."""
     from .. import cache
     out, seen = [], set()
@@ -235,7 +235,7 @@ def judge_runs(problem, quick: bool) -> list[tuple]:
             key = cache.trajectory_key(j, wp["against"])
             if key not in seen:
                 seen.add(key)
-                out.append((j, wp["against"]))
+                out.append((j, wp["against"], key))
     return out
 
 

@@ -81,8 +81,8 @@ def judge_phase(quick: bool, session):
     tasks = []
     if session.traj_dir is not None:
         for problem in cost.problems().values():
-            for scene, engine in judge_runs(problem, quick):
-                key = cache.digest(dict(what="judge run", traj=cache.trajectory_key(scene, engine)))
+            for scene, engine, traj in judge_runs(problem, quick):
+                key = cache.digest(dict(what="judge run", traj=traj))
                 tasks.append(Task(prejudge, (scene, engine), key=key if session.cache else None,
                                   label=f"judge {scene.id} [{engine}]"))
     return Phase([single(t) for t in tasks], lambda i, outcome: None)
