@@ -133,6 +133,20 @@ def test_preflight_refuses_beyond_the_linear_speed_limit_and_warns_at_mach_03():
     assert velocity_limit(1 / 0.8, 1 / 0.8, 10, 12) > 0.2
 
 
+def test_growth_over_half_the_wave_numbers_equals_the_whole_grid():
+    """growth() takes one k of each pair (k, -k); G(-k) = conj G(k), so the spectral radius over
+    the whole grid (here computed directly, odd and even sizes, TRT, an oblique flow) is the same."""
+    from reference.lbm import C
+    from reference.lbm.stability import _EYE, _PM, _PP, growth, jacobian
+    for nx, ny, wp, wm, U, angle in [(16, 16, 1 / 0.6, 1 / 0.6, 0.3, 0.0), (9, 12, 1 / 0.51, 1 / 0.7, 0.2, 0.3)]:
+        u = U * np.array([np.cos(angle), np.sin(angle)])
+        M = _EYE - (wp * _PP + wm * _PM) @ (_EYE - jacobian(u))
+        kx, ky = np.meshgrid(2 * np.pi * np.arange(nx) / nx, 2 * np.pi * np.arange(ny) / ny, indexing="ij")
+        ph = np.exp(-1j * (kx.ravel()[:, None] * C[:, 0] + ky.ravel()[:, None] * C[:, 1]))
+        whole = np.abs(np.linalg.eigvals(ph[:, :, None] * M[None])).max()
+        assert growth(wp, wm, U, nx, ny, angle) == pytest.approx(whole, rel=1e-13, abs=0)
+
+
 def test_divergence_stops_the_run_with_a_clear_status():
     """Beyond the limit with --unsafe: the guard raises Diverged, the runner reports it."""
     s = scene(initial__flow="rest", initial__noise=1e-3, initial__amplitude=0.0, initial__velocity=[0.45, 0.0],

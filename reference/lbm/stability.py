@@ -29,12 +29,21 @@ def jacobian(u) -> np.ndarray:
     return drho[:, None] + dj @ C.T
 
 
+@functools.lru_cache(maxsize=64)
+def _half_grid(nx, ny) -> np.ndarray:
+    """The phases exp(-i k.c_a) (K, 9) of one wave number of each pair (k, -k) of the grid:
+    M is real, so G(-k) is the complex conjugate of G(k) and has the same spectral radius."""
+    m, n = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    keep = (m * ny + n <= (-m % nx) * ny + (-n % ny)).ravel()
+    kx, ky = 2 * np.pi * m.ravel()[keep] / nx, 2 * np.pi * n.ravel()[keep] / ny
+    return np.exp(-1j * (kx[:, None] * C[:, 0] + ky[:, None] * C[:, 1]))
+
+
 def growth(omega_plus, omega_minus, U, nx=32, ny=32, angle=0.0) -> float:
     """max over the grid's wave numbers of the spectral radius of G(k)."""
     u = U * np.array([np.cos(angle), np.sin(angle)])
     M = _EYE - (omega_plus * _PP + omega_minus * _PM) @ (_EYE - jacobian(u))
-    kx, ky = np.meshgrid(2 * np.pi * np.arange(nx) / nx, 2 * np.pi * np.arange(ny) / ny, indexing="ij")
-    phase = np.exp(-1j * (kx.ravel()[:, None] * C[:, 0] + ky.ravel()[:, None] * C[:, 1]))  # (K, 9)
+    phase = _half_grid(nx, ny)
     G = phase[:, :, None] * M[None]
     return float(np.abs(np.linalg.eigvals(G)).max())
 

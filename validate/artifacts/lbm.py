@@ -78,7 +78,7 @@ def _stability_map(scene, out, quick):
     from ..observables import observe
     lat = lbm.Lattice(scene)
     tt = np.linspace(0.502, 1.2, 30)
-    theory = [velocity_limit(1 / t, 1 / t, lat.nx, lat.ny) for t in tt]
+    theory = [velocity_limit(1 / t, 1 / t, lat.nx, lat.ny, rtol=1e-3) for t in tt]  # 1e-3: a drawn line
     fig, ax = plt.subplots(figsize=(6.4, 4.4))
     ax.plot(tt, theory, "k-", label="von Neumann limit (same grid)")
     taus = [0.51, 0.6, 0.8, 1.0] if quick else [0.505, 0.51, 0.55, 0.6, 0.7, 0.8, 1.0, 1.2]

@@ -3,18 +3,48 @@ work-precision with every engine on one axis, stability probes against theory.""
 from __future__ import annotations
 
 import io
+import re
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import LogFormatterSciNotation  # noqa: E402
 
 from ..results import atomic_write  # noqa: E402
 
 
+_SUP = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+class _PlainLogTicks(LogFormatterSciNotation):
+    """matplotlib's log-axis tick labels (10^-3, 2 x 10^-3) as plain text with Unicode
+    superscripts: its own are mathtext, and parsing them (pyparsing) took half of the report's
+    figure-drawing time (13 of 28 s for the 50 figures of a quick report)."""
+
+    def __call__(self, x, pos=None):
+        s = super().__call__(x, pos)
+        m = re.fullmatch(r"\$\\mathdefault\{(-?)([0-9.]+\\times)?([0-9.]+)(?:\^\{(-?[0-9]+)\})?\}\$", s)
+        if m is None:
+            return s
+        sign, coeff, base, exp = m.groups()
+        return (("\u2212" if sign else "") + (coeff.replace("\\times", "\u00d7") if coeff else "")
+                + base + (exp.translate(_SUP) if exp is not None else ""))
+
+
+def plain_log_ticks(fig):
+    """Swap the default log-axis formatters of `fig` for _PlainLogTicks (state kept)."""
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            for f in (axis.get_major_formatter(), axis.get_minor_formatter()):
+                if type(f) is LogFormatterSciNotation:
+                    f.__class__ = _PlainLogTicks
+
+
 def save_png(fig, path, dpi=110):
     """Render `fig` to PNG, close it, and write it atomically to `path`; returns the path."""
+    plain_log_ticks(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     plt.close(fig)
