@@ -20,8 +20,8 @@ _SUP = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\
 
 class _PlainLogTicks(LogFormatterSciNotation):
     """matplotlib's log-axis tick labels (10^-3, 2 x 10^-3) as plain text with Unicode
-    superscripts: its own are mathtext, and parsing them (pyparsing) took half of the report's
-    figure-drawing time (13 of 28 s for the 50 figures of a quick report)."""
+    superscripts: its own are mathtext, parsed by pyparsing label by label (a quick report's 50
+    figures, drawn in one process, took 28 s with them and 24 s without)."""
 
     def __call__(self, x, pos=None):
         s = super().__call__(x, pos)
