@@ -101,7 +101,7 @@ def soup_figure(scene, out: Path, name):
 
 
 @artifact("automata")
-def automata_artifacts(scene, out: Path):
+def automata_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
     name = scene.id.split(".", 1)[1]
     pattern = scene.initial["pattern"]

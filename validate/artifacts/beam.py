@@ -104,7 +104,7 @@ def _vtu(path, points, cells, u):
 
 
 @artifact("beam")
-def beam_artifacts(scene, out: Path) -> list:
+def beam_artifacts(scene, out: Path, quick: bool = False) -> list:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runs, notes = _runs(scene)

@@ -13,7 +13,7 @@ from ..results import atomic_write
 
 
 @artifact("dem")
-def dem_artifacts(scene, out: Path):
+def dem_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     note = ""
@@ -22,7 +22,7 @@ def dem_artifacts(scene, out: Path):
     traj = trajectory(scene)
     if scene.geometry["layout"] == "body":
         from .dem_bodies import body_artifacts
-        return body_artifacts(scene, traj, out)
+        return body_artifacts(scene, traj, out, quick)
     items = []
     if traj.x.shape[1] <= 2 and ("wall" in scene.effects or traj.x.shape[1] == 2):
         items.append(("Contact force and overlap against time (reference and LAMMPS)",

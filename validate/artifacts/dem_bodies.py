@@ -17,7 +17,7 @@ PARTS = {"kinetic": "kinetic", "gravity": "gravitational", "contact": "contact",
          "pair": "pair (cohesion)", "dissipated": "dissipated"}
 
 
-def body_artifacts(scene, traj, out: Path) -> list:
+def body_artifacts(scene, traj, out: Path, quick: bool = False) -> list:
     """[(title, path)] for one body case, from its reference trajectory."""
     out.mkdir(parents=True, exist_ok=True)
     pvd = write_series(traj, out / "series")
@@ -33,8 +33,8 @@ def body_artifacts(scene, traj, out: Path) -> list:
     if "cohesion" in scene.effects:
         items.append(("Wetted radius against time, with sqrt(2 R V t) and sqrt(3 R V t)",
                       spreading_figure(traj, scene, out / "spreading.png")))
-    if scene.id == "dem.drop_rigid":  # the quick scene when the report is quick
-        items += four_laws(dict(scene.quick_mode().raw) == dict(scene.raw), out)
+    if scene.id == "dem.drop_rigid":
+        items += four_laws(quick, out)
     return items
 
 

@@ -2,7 +2,9 @@
 density with the Boltzmann formulas, the HPP vs FHP isotropy comparison, the sound mode; and
 `poiseuille_for_comparison`, the LGA side of the cross-method (LGA vs LBM) Poiseuille figure.
 
-Each picture reruns the reference engine on the scene (quick scenes in `report --quick`).
+Each picture takes the reference engine's runs of its scenes from the trajectory store where the
+checks made them (the isotropy study's scenes are the shear cases' own runs but one), or runs
+them (quick scenes in `report --quick`).
 """
 from __future__ import annotations
 
@@ -135,14 +137,14 @@ ISO = [("FHP-I, k along y (between links)", "shear_fhp1", {"initial.direction": 
 
 def isotropy(quick: bool, d: float = 0.3):
     """Shear-wave decays along the orientations of ISO at occupation d: per orientation the
-    time, the normalised mean amplitude, the fitted and the Boltzmann viscosity, the error."""
+    time, the normalised mean amplitude, the fitted and the Boltzmann viscosity, the error.
+    At d = 0.3 the scenes but HPP's diagonal one are the shear cases' checked runs, in the
+    report's mode, so that the study finds them in the trajectory store."""
     from .. import cases
 
     res = []
     for label, cid, sets in ISO:
         s = cases.load(f"lattice_gas.{cid}", dict(sets, **{"initial.d": d}), quick=quick)
-        if quick:
-            s = s.override({"time.ensemble": 64})
         traj = trajectory(s)
         a = ob._projection(traj).mean(0)
         nu = ob.shear_viscosity(traj, s)
@@ -195,23 +197,14 @@ def _sound_figure(scene, out):
 
 
 @artifact("lattice_gas")
-def lattice_gas_artifacts(scene, out: Path):
+def lattice_gas_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
-    quick = bool(scene.quick) and scene.quick_mode().raw == scene.raw  # already in quick mode
     name = scene.id.split(".", 1)[1]
     if name.startswith("poiseuille"):
         return _channel_profile(scene, out, "poiseuille") + _density_sweep(scene, out, quick)
     if name.startswith("couette"):
         return _channel_profile(scene, out, "couette")
     if name.startswith("shear"):
-        other = out.parent / "lattice_gas.shear_fhp1"
-        if name != "shear_fhp1" and (other / "isotropy-hpp-vs-fhp.png").exists():
-            import shutil
-
-            out.mkdir(parents=True, exist_ok=True)
-            return [(t, Path(shutil.copy(other / f, out / f))) for t, f in (
-                ("Isotropy: HPP against FHP shear-wave decay, side by side", "isotropy-hpp-vs-fhp.png"),
-                ("isotropy table (CSV)", "isotropy.csv"))]
         return _isotropy_figure(out, quick)
     if name.startswith("sound"):
         return _sound_figure(scene, out)

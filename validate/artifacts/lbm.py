@@ -124,7 +124,7 @@ def _pressure_channel(scene, out):
 
 
 @artifact("lbm")
-def lbm_artifacts(scene, out):
+def lbm_artifacts(scene, out, quick: bool = False):
     name = scene.id.split(".", 1)[1]
     if name == "poiseuille":
         runs = [("BGK tau = 0.6", {"effects.collision.tau": 0.6}), ("BGK tau = 1", {}),

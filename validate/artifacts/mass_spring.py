@@ -90,7 +90,7 @@ def _dispersion(scene, out):
 
 
 @artifact("mass_spring")
-def pictures(scene, out):
+def pictures(scene, out, quick: bool = False):
     items = []
     if scene.analytic["solution"]:
         items += _trajectory(scene, out)

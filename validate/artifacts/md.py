@@ -154,7 +154,7 @@ BY_CASE = {"md.nve_energy": energy_history, "md.lammps_trajectory": divergence,
 
 
 @artifact("md")
-def md_artifacts(scene, out: Path):
+def md_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fn = BY_CASE.get(scene.id)

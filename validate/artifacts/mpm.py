@@ -139,7 +139,7 @@ def _cantilever(scene, out):
     return [("deflection under gravity: MPM, FEA and the spring lattice", save_png(fig, out / "cantilever.png"))]
 
 
-def _dam_break(scene, out):
+def _dam_break(scene, out, quick):
     tr = trajectory(scene)
     items = []
     T, Z = obs.front(tr, scene)
@@ -159,7 +159,7 @@ def _dam_break(scene, out):
         from reference import sph  # noqa: F401, E402 - the artifact's cache key follows its imports
         from validate import cases
         from ..observables import sph as sph_obs
-        s2 = cases.load("sph.dam_break", quick=bool(scene.quick) and scene.geometry["dx"] > 0.05)
+        s2 = cases.load("sph.dam_break", quick=quick)
         t3 = trajectory(s2)
         ax.plot(*sph_obs.front(t3, s2), "-.", label=f"SPH reference ({t3.meta['n_fluid']} particles)")
     except Exception as e:
@@ -176,14 +176,14 @@ def _dam_break(scene, out):
 
 
 @artifact("mpm")
-def mpm_artifacts(scene, out: Path):
+def mpm_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     bodies = scene.geometry["bodies"]
     if len(scene.geometry["size"]) == 1:
         return _bar(scene, out)
     if "gravity" in scene.effects and scene.effects["material"].model == "fluid":
-        return _dam_break(scene, out)
+        return _dam_break(scene, out, quick)
     if "damping" in scene.effects and "walls" in scene.effects:
         return _cantilever(scene, out)
     if len(bodies) == 2:

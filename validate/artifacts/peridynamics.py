@@ -85,7 +85,7 @@ def _dispersion_png(scene, runs, path):
 
 
 @artifact("peridynamics")
-def peridynamics_artifacts(scene, out: Path):
+def peridynamics_artifacts(scene, out: Path, quick: bool = False):
     from validate.adapters.child import run_isolated
 
     out = Path(out)

@@ -123,7 +123,7 @@ def _kernels(out):
 
 
 @artifact("sph")
-def sph_artifacts(scene, out: Path):
+def sph_artifacts(scene, out: Path, quick: bool = False):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if scene.id.endswith("kernels"):

@@ -124,7 +124,7 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
                  trajectories=True) as session:
         from . import cost as cost_pages  # timed one at a time too, cached like the rest
         cost_rows = []
-        phases = [_correctness(session, ids, scenes, done, out)] + _timing(session, scenes, timed, names, quick, bench)
+        phases = [_correctness(session, ids, scenes, done, out, quick)] + _timing(session, scenes, timed, names, quick, bench)
         if not only:
             phases.insert(1, cost_pages.judge_phase(quick, session))  # untimed: in the parallel part
             phases.append(cost_pages.phase(quick, store, session, cost_rows))
@@ -246,7 +246,7 @@ def run_phases(session, phases, beside: bool):
         _say(f"[phase] {desc}: {ran[0]} tasks in {time.perf_counter() - t0:.1f} s")
 
 
-def _correctness(session, ids, scenes, done, out) -> Phase:
+def _correctness(session, ids, scenes, done, out, quick=False) -> Phase:
     """Every case's runs, convergence levels, stability probes, then its pictures (in
     parallel). One line per case as it finishes."""
     from .plan import case_plan
@@ -271,7 +271,7 @@ def _correctness(session, ids, scenes, done, out) -> Phase:
         _say(f"[{count['n']}/{len(ids)}] {cid}: {'pass' if ok else 'FAIL'} "
              f"(at {time.perf_counter() - t0:.1f} s{', from the store' if reused else ''})")
 
-    return Phase([case_plan(scenes[cid], session, out) for cid in order], finished)
+    return Phase([case_plan(scenes[cid], session, out, quick) for cid in order], finished)
 
 
 def _bench_names():

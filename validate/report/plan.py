@@ -16,7 +16,7 @@ from .. import cache
 from ..execute import Task
 
 
-def case_plan(scene, session, out: Path):
+def case_plan(scene, session, out: Path, quick: bool = False):
     """One case's correctness rows (runs per engine, convergence, stability; each kind's rows
     as `measure` made them one after another) and its artifacts (returned as a list of
     (title, path) or an error string under the key "artifacts")."""
@@ -31,7 +31,7 @@ def case_plan(scene, session, out: Path):
     rows = dict(run=[dict(o.get(), kind="run") for o in got[:len(runs)]],
                 convergence=_kind("convergence", scene, got[len(runs):len(runs) + len(convs)]),
                 stability=_kind("stability", scene, got[len(runs) + len(convs):]))
-    art = yield [artifact_task(scene, out, session)] if _has_artifacts(scene) else []
+    art = yield [artifact_task(scene, out, session, quick)] if _has_artifacts(scene) else []
     rows["artifacts"] = _place(art[0], out) if art else None
     return rows
 
@@ -73,15 +73,16 @@ def _has_artifacts(scene) -> bool:
     return ARTIFACTS.load().get(scene.method) is not None
 
 
-def make_artifacts(scene) -> dict:
-    """Run the method's artifact function (a task) in a scratch folder; returns the items as
-    paths relative to the report folder and every file it wrote, as bytes (a worker may be on
-    another machine)."""
+def make_artifacts(scene, quick: bool = False) -> dict:
+    """Run the method's artifact function (a task) in a scratch folder, in the report's mode
+    (quick: the studies a picture runs of its own take their short sizes, even for a case
+    without a [quick] table); returns the items as paths relative to the report folder and
+    every file it wrote, as bytes (a worker may be on another machine)."""
     from ..artifacts import ARTIFACTS
     fn = ARTIFACTS.load()[scene.method]
     base = Path(tempfile.mkdtemp(prefix="partival-art-"))
     try:
-        items = fn(scene, base / "artifacts" / scene.id)
+        items = fn(scene, base / "artifacts" / scene.id, quick)
         items = [(title, str(Path(p).resolve().relative_to(base.resolve()))) for title, p in items]
         files = {str(p.relative_to(base)): p.read_bytes() for p in sorted(base.rglob("*"))
                  if p.is_file() and not p.name.startswith(".")}
@@ -90,17 +91,17 @@ def make_artifacts(scene) -> dict:
         shutil.rmtree(base, ignore_errors=True)
 
 
-def artifact_task(scene, out: Path, session) -> Task:
+def artifact_task(scene, out: Path, session, quick: bool = False) -> Task:
     from ..artifacts import ARTIFACTS
     fn = ARTIFACTS.load()[scene.method]
     seeds = (fn.__module__,)
     key = None
     if session.cache is not None:
-        key = cache.digest(dict(v=cache.VERSION, what="artifact", scene=thaw(scene.raw), id=scene.id,
+        key = cache.digest(dict(v=cache.VERSION, what="artifact", scene=thaw(scene.raw), id=scene.id, quick=quick,
                                 code=cache.code_hash(seeds),
                                 engines=[cache.engine_identity(e, scene) for e in scene.engines],
                                 data=cache.data_hash(), np=os.environ.get("PARTIVAL_LAMMPS_NP", "1")))
-    return Task(make_artifacts, (scene,), key=key, label=f"{scene.id} artifacts",
+    return Task(make_artifacts, (scene, quick), key=key, label=f"{scene.id} artifacts",
                 accept=lambda res: _present(res, out), shrink=_manifest)
 
 
