@@ -33,3 +33,25 @@ def test_lbmpy_fields_agree_with_the_reference():
         drho = np.abs(out["rho"][-1] - ref.fields["rho"][-1]).max()
         # round-off accumulates over the 3.2e4 steps (~ eps * steps = 7e-12)
         assert drho < 1e-10, f"{s.id}: lbmpy density differs by {drho:.2e}"
+
+
+def test_a_kept_step_runs_as_a_newly_built_one():
+    """The kept child reuses a generated step for the next run of its kind, with the initial
+    populations set again: the same fields to the last bit as the step built for the first run,
+    with a run of another kind between them; the adapter's runs (keep="lbmpy") the same."""
+    from validate import adapters
+    from validate.adapters.child import discard
+    tg = cases.load("lbm.taylor_green", {"geometry.dx": 0.0625})
+    channel = cases.load("lbm.poiseuille", {"time.steady_tol": 0.0, "time.t_viscous": 0.2})
+    a, b, again = run_isolated(lbmpy_engine.run_many, [lbmpy_engine.spec_of(s) for s in (tg, channel, tg)],
+                               timeout=600)
+    assert np.array_equal(a["u"], again["u"]) and np.array_equal(a["rho"], again["rho"])
+    assert not np.array_equal(a["u"][-1], a["u"][0])  # it ran
+    try:
+        eng = adapters.get("lbmpy")
+        eng.prepare(tg)
+        first, second = eng.run(tg), eng.run(tg)
+        assert np.array_equal(first.fields["u"], second.fields["u"])
+        assert np.array_equal(first.fields["u"], a["u"])
+    finally:
+        discard("lbmpy")

@@ -68,6 +68,28 @@ def test_workprecision_warms_up_once_per_series_on_its_cheapest_point(monkeypatc
     assert len(first) == n_series * (1 + wp["repeats"])  # each series' warm-up is at its first value
 
 
+def test_workprecision_prepares_each_point_before_its_timed_runs(monkeypatch):
+    """An engine with a `prepare` (code generated per grid: lbmpy) builds each point's scene
+    after the warm-up and before the point's timed runs, so that no timed run generates code."""
+    import dataclasses
+
+    from validate import adapters, cases
+    from validate import workprecision as wpm
+
+    s = cases.load("mass_spring.harmonic", quick=True)
+    events, real = [], wpm.simulate
+    ref = adapters.get("reference")
+    monkeypatch.setitem(adapters.ENGINES, "reference", dataclasses.replace(
+        ref, prepare=lambda sc: events.append(("prepare", sc.time["dt"]))))
+    monkeypatch.setattr(wpm, "_WARM", set())
+    monkeypatch.setattr(wpm, "simulate", lambda sc, *a, **k: events.append(("run", sc.time["dt"])) or real(sc, *a, **k))
+    wp = s.workprecision
+    s = s.override({"workprecision.series": wp["series"][:1]})
+    wpm.workprecision(s, engines=["reference"])
+    v, r = wp["values"], wp["repeats"]
+    assert events == [("run", v[0])] + [e for x in v for e in [("prepare", x)] + [("run", x)] * r]
+
+
 def test_workprecision_times_the_same_physics_once_across_cases(tmp_path, monkeypatch):
     """Two cases that run the same scene (and judge it, here by the same quantity) time it once:
     the second answers its points from the first's kept timed runs and says so (timed_in);

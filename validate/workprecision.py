@@ -3,9 +3,10 @@
 Per engine, series and point: `repeats` timed runs (time.perf_counter); median and min of the
 whole run, and the engine's own setup and stepping times. Before the first timed run of a series
 (an engine on a case, one set of overrides: a model of its own may compile code of its own) in a
-process, one warm-up run at the series' first value (the values are listed
-cheapest first: the coarsest grid, the largest step, the shortest run), so that compiling and
-loading code is never timed and a long point does not pay for its own untimed twin. Every point is
+process, one warm-up run at the series' first value (the values are listed cheapest first: the
+coarsest grid, the largest step, the shortest run), so that compiling and loading code is never
+timed and a long point does not pay for its own untimed twin. An engine whose code is generated
+per grid (lbmpy) builds each point's before its timed runs (the adapter's `prepare`). Every point is
 vetted (resources, pre-flight) before the first runs; the timed runs reuse that verdict, so the
 pre-flight's own cost is not in the times. Each point is one task; the report runs them one at
 a time after its parallel phase, so that nothing else of the report runs beside a timed run.
@@ -43,10 +44,13 @@ def timed_key(s, engine: str, repeats: int, warm) -> str:
 
 
 def _timed_runs(s, engine, repeats, label, unsafe, warm) -> dict:
-    """The warm-up (once per series in this process) and `repeats` timed runs."""
+    """The warm-up (once per series in this process), the engine's own preparation of this
+    point's scene (its `prepare`, if it has one: code it generates per grid), and `repeats`
+    timed runs."""
     if (engine, s.id, label) not in _WARM:
         simulate(warm or s, engine, unsafe, fresh=True)
         _WARM.add((engine, s.id, label))
+    adapters.prepare(engine, s)
     walls, setups, runs = [], [], []
     for _ in range(repeats):
         t0 = time.perf_counter()

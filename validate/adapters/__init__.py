@@ -4,9 +4,11 @@ An adapter module registers `Adapter(name, supports, run)`: `supports(scene)` re
 the reason the engine cannot express the scene (the case is then n/a); `run(scene)` returns a
 Trajectory. External engines run in a child process (`child.run_isolated`) so that a crash
 of the engine is one case's error, never the suite's. Optional fields: `methods` (the methods
-it translates, for `partival engines`), `version()` (a string: it goes into every cache key)
-and `code(scene)` (the modules it executes on the scene, hashed into the cache key; default the
-module of `run`).
+it translates, for `partival engines`), `version()` (a string: it goes into every cache key),
+`code(scene)` (the modules it executes on the scene, hashed into the cache key; default the
+module of `run`) and `prepare(scene)` (builds, untimed, what `run(scene)` would compile for this
+scene alone, such as a kernel generated for its grid; work-precision calls it before a point's
+timed runs).
 
 Engines from outside: a package declares an entry point in the group `partival.engines`
 whose object is an Adapter (or a list of them, or a function returning one or a list);
@@ -53,6 +55,7 @@ class Adapter:
     methods: tuple | Callable | None = None
     version: Callable | None = None
     code: Callable | None = None
+    prepare: Callable | None = None
 
 
 def register(adapter: Adapter) -> Adapter:
@@ -62,6 +65,13 @@ def register(adapter: Adapter) -> Adapter:
 
 def get(name: str) -> Adapter:
     return ENGINES.get_fn(name)
+
+
+def prepare(name: str, scene) -> None:
+    """The engine's untimed preparation of the scene (Adapter.prepare), where it has one."""
+    fn = get(name).prepare
+    if fn is not None:
+        fn(scene)
 
 
 def _plugins(registry):

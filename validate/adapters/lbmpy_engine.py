@@ -9,6 +9,13 @@ half-way walls: NoSlip, moving walls: UBB (density from the wall node's populati
 on the ghost layers N/S (channel) and also W/E (cavity); periodic otherwise. Initial state:
 the equilibrium of the same rho, u. Corners of the cavity may differ (lbmpy's own choice of
 wall at a corner); the channel and periodic cases are the same algorithm.
+
+The runs go to one kept child per worker (child.run_isolated keep="lbmpy"), which keeps the
+generated steps by everything they are specialised to (grid, rates, force, walls) and sets the
+initial populations again for the next run of the same kind: lbmpy's import, the code generation
+and the C compiler then run once per kind of step, not once per run (they took 2-2.5 s of every
+run). `prepare(scene)` builds the step before a work-precision point's timed runs, so that no
+timed run generates code (validate.workprecision).
 """
 from __future__ import annotations
 
@@ -87,12 +94,42 @@ def build_step(spec, config=None):
             bh.set_boundary(NoSlip(), slice_from_direction("E", 2))
         for d, uw in (("S", spec["u_bottom"]), ("N", spec["u_top"])):
             bh.set_boundary(UBB((uw, 0.0)) if uw else NoSlip(), slice_from_direction(d, 2))
+    _initialise(step, spec)
+    return step
+
+
+def _initialise(step, spec):
+    """The populations at the equilibrium of the spec's rho, u (again, on a kept step)."""
     dh = step.data_handling
     for b in dh.iterate(ghost_layers=False):
         np.copyto(b[step.velocity_data_name], np.moveaxis(spec["u"], 0, -1)[b.global_slice])
         np.copyto(b[step.density_data_name], spec["rho"][b.global_slice])
     step.set_pdf_fields_from_macroscopic_values()
+
+
+_STEPS: dict = {}  # in the kept child: the built steps by what their code is specialised to
+
+
+def _kind(spec) -> tuple:
+    return (spec["nx"], spec["ny"], spec["model"], spec["omega_plus"], spec["omega_minus"],
+            tuple(spec["force"]), spec["walls"], spec["walls_x"], spec["u_top"], spec["u_bottom"])
+
+
+def kept_step(spec):
+    """The kept step of the spec's kind with its initial populations set, or a new one
+    (call inside the child)."""
+    step = _STEPS.get(_kind(spec))
+    if step is None:
+        if len(_STEPS) >= 16:
+            _STEPS.clear()
+        step = _STEPS[_kind(spec)] = build_step(spec)
+    else:
+        _initialise(step, spec)
     return step
+
+
+def _prepare_in_child(spec) -> None:
+    kept_step(spec)
 
 
 def _fields(step):
@@ -102,7 +139,7 @@ def _fields(step):
 def run_in_child(spec) -> dict:
     """The whole run inside the child: samples, steady/divergence checks as reference.lbm."""
     t0 = time.perf_counter()
-    step = build_step(spec)
+    step = kept_step(spec)
     setup = time.perf_counter() - t0
     total, every, check = spec["steps"], spec["sample_every"], spec["check_every"]
     chunk = int(np.gcd(every, check)) if every != total else check
@@ -135,9 +172,14 @@ def run_many(specs) -> list:
     return [run_in_child(s) for s in specs]
 
 
+def _prepare(scene):
+    """Generate and compile the scene's step in the kept child, untimed."""
+    run_isolated(_prepare_in_child, spec_of(scene), timeout=600, keep="lbmpy")
+
+
 def _run(scene):
     spec = spec_of(scene)
-    out = run_isolated(run_in_child, spec, timeout=600)
+    out = run_isolated(run_in_child, spec, timeout=600, keep="lbmpy")
     if out["diverged"]:
         step, speed = out["diverged"]
         raise Diverged(step, float(step), f"lbmpy: max |u| = {speed:.3g} > {spec['max_speed']:g} "
@@ -148,8 +190,9 @@ def _run(scene):
                                 ny=spec["ny"], force=spec["force"], steady=out["steady"],
                                 mlups=spec["nx"] * spec["ny"] * out["steps"] / max(out["run_s"], 1e-12) / 1e6,
                                 notes=["lbmpy: SRT/TRT, Guo force, NoSlip/UBB, collide_stream, "
-                                       "compiled C in a child process"]))
+                                       "compiled C in a kept child process"]))
 
 
 ADAPTER = register(Adapter("lbmpy", _supports, _run, "lbmpy (pystencils-generated C), in a child process",
-                           methods=("lbm",), version=lambda: f"lbmpy {dist_version('lbmpy')}"))
+                           methods=("lbm",), version=lambda: f"lbmpy {dist_version('lbmpy')}",
+                           prepare=_prepare))

@@ -9,7 +9,8 @@ through validate.runner.simulate, as `partival workprecision` does.
 Per point: the judge's run first (the `against` engine of a two-run error: not timed; JUDGES
 keeps it for the process, so routes that share a judge run it once), then, for the route's first
 point, a warm-up run (compilation is neither timed nor in the memory; it also shows whether the
-engine works in a child process: the children's CPU time grows), then, for an engine that works
+engine works in a child process: the children's CPU time grows), the engine's `prepare` of
+the point's scene (lbmpy's code generated for this grid, untimed), then, for an engine that works
 in this process, one untimed run with tracemalloc on, then `repeats` timed runs
 (time.perf_counter around the whole simulate call): median and min. Memory, marked by
 memory_kind: "traced", the peak of the Python and numpy allocations made during the run
@@ -247,6 +248,7 @@ def measure_point(problem, route, scene, value, repeats: int, warm: bool, judges
     other = judge(scene, {} if judges is None else judges)
     if warm or in_child is None:
         in_child = timed_run(scene, route.engine)[3]
+    adapters.prepare(route.engine, scene)  # code generated for this point's grid, untimed
     peak, kind = None, "child_rss"
     if not in_child:
         traj, peak = traced_run(scene, route.engine)
