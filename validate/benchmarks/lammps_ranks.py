@@ -17,7 +17,8 @@ import numpy as np
 
 from . import benchmark
 
-# (case, overrides of the full run, overrides of the quick run): sizes at which 2 ranks can help
+# (case, overrides of the full run, overrides of the quick run): sizes at which 2 ranks can help;
+# the short mode runs the first only (each side of a quick run is mostly the 1-1.5 s start-up)
 SCENES = [
     ("dem.pour", {"time.t_end": 0.02}, {}),  # the first fifth of the pour: 2,000 steps of 10,000 spheres
     ("beam.cantilever", {}, {}),
@@ -45,7 +46,7 @@ def lammps_ranks(quick: bool):
     saved, fresh = os.environ.get("PARTIVAL_LAMMPS_NP"), os.environ.get("PARTIVAL_LAMMPS_FRESH")
     rows, notes = [], []
     try:
-        for cid, full, fast in SCENES:
+        for cid, full, fast in SCENES[:1] if quick else SCENES:
             scene = load(cid, quick=quick, sets=fast if quick else full)
             why = get("lammps").supports(scene)
             if why:
@@ -68,6 +69,8 @@ def lammps_ranks(quick: bool):
     notes.append("positions agree to round-off where the sums only change order (peridynamics, SPH, the pair "
                  "impacts of DEM); the beam is a minimisation stopped at a tolerance; a poured bed is chaotic, "
                  "so round-off grows there (DEM pour)")
+    if quick:
+        notes.append("short mode: DEM only; the full report runs every LAMMPS method")
     notes.append("both walls include the start-up: the 1-rank runs here start a fresh child each, as mpiexec "
                  "starts its ranks; the suite's own 1-rank runs keep their child and skip it (about 1 s a run)")
     return dict(columns=["case", "method", "particles", "wall_1_s", "wall_2_s", "speedup",
