@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -70,15 +71,10 @@ class Lattice:
     def spring_force(self, u) -> np.ndarray:
         """Central linear springs (chapter 10.2.1) along the current bond, from displacements
         u (N, 2): F_i = k e (d/r) with d = d0 + u_j - u_i, e = r - r0 written as
-        (2 d0.du + du.du)/(r + r0) so that small elongations keep full precision. Returns (N, 2), N."""
-        d0 = self.x[self.j] - self.x[self.i]
-        du = u[self.j] - u[self.i]
-        d = d0 + du
-        r = np.linalg.norm(d, axis=1)
-        e = (2 * (d0 * du).sum(1) + (du * du).sum(1)) / (r + self.r0)
-        f = (self.k * e / r)[:, None] * d
-        n = len(u)
-        return np.stack([np.bincount(self.i, f[:, c], n) - np.bincount(self.j, f[:, c], n) for c in (0, 1)], 1)
+        (2 d0.du + du.du)/(r + r0) so that small elongations keep full precision. Returns (N, 2), N.
+        Compiled (_spring_force): damped dynamics calls it once a step, and numpy's per-call
+        overhead made it 80 us a step on a 4-row beam."""
+        return _spring_force(self.x, self.i, self.j, self.k, self.r0, np.ascontiguousarray(u, dtype=float))
 
     def curve(self, u, where=None) -> np.ndarray:
         """Deflection w(x) = -mean over rows of u_y interpolated along each row, m.
@@ -151,3 +147,25 @@ def discrete_inertia(rows: int, s: float) -> float:
     """Bending inertia of `rows` atom rows at spacing s per unit thickness, m^3:
     I_d = s^3 Ny (Ny^2 - 1)/12 (docs/sources.md; H^3/12 (1 - 1/Ny^2) with H = Ny s)."""
     return s**3 * rows * (rows**2 - 1) / 12
+
+
+@njit(cache=True)
+def _spring_force(x, i, j, k, r0, u):
+    """Lattice.spring_force's sums, bond by bond: the forces on the i ends and on the j ends are
+    summed apart, in bond order, then subtracted (as np.bincount(i, f) - np.bincount(j, f))."""
+    n = u.shape[0]
+    on_i, on_j = np.zeros((n, 2)), np.zeros((n, 2))
+    for b in range(i.size):
+        p, q = i[b], j[b]
+        d0x, d0y = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1]
+        dux, duy = u[q, 0] - u[p, 0], u[q, 1] - u[p, 1]
+        dx, dy = d0x + dux, d0y + duy
+        r = np.sqrt(dx * dx + dy * dy)
+        e = (2 * (d0x * dux + d0y * duy) + (dux * dux + duy * duy)) / (r + r0[b])
+        s = k[b] * e / r
+        on_i[p, 0] += s * dx
+        on_i[p, 1] += s * dy
+        on_j[q, 0] += s * dx
+        on_j[q, 1] += s * dy
+    return on_i - on_j
+
