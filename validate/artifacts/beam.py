@@ -17,9 +17,12 @@ from ..runner import trajectory
 
 
 def _runs(scene):
-    """{label: Trajectory} for the lattice (scene's solver), LAMMPS and the FEA, where available."""
+    """{label: Trajectory} for the lattice (scene's solver), the FEA (every beam's continuum
+    reference) and LAMMPS where the case runs it, where available."""
     runs, notes = {"DEM (" + scene.time["solver"] + ")": trajectory(scene)}, []
     for engine, label in (("lammps", "LAMMPS (minimised)"), ("skfem", "FEA (scikit-fem P2)")):
+        if engine == "lammps" and engine not in scene.engines:
+            continue  # a case that does not check LAMMPS does not draw it
         why = get(engine).supports(scene)
         if why:
             notes.append(f"{engine}: n/a ({why})")
