@@ -94,7 +94,8 @@ def _channel_profile(scene, out, kind):
 
 
 def _density_sweep(scene, out, quick):
-    """Fitted Poiseuille viscosity against d, with the Boltzmann formula."""
+    """Fitted Poiseuille viscosity against d, with the Boltzmann formula; at the case's own d
+    the case's run (from the trajectory store)."""
     plt = _plt()
     model = an.model_of(scene)
     ds = [0.2, 0.3, 0.45] if quick else [0.15, 0.2, 0.3, 0.45, 0.6]
@@ -107,7 +108,8 @@ def _density_sweep(scene, out, quick):
     for i, d in enumerate(ds):
         nu_t = an.viscosity(model, d)
         p = 0.08 * 8 * nu_t * nbits / (2 * (1 - d) * h2)  # centre-line velocity about 0.08
-        s = scene.override({"initial.d": d, "effects.forcing.probability": p, "initial.seed": 20 + i} | ens)
+        s = scene if d == scene.initial["d"] else scene.override(
+            {"initial.d": d, "effects.forcing.probability": p, "initial.seed": 20 + i} | ens)
         traj = trajectory(s)
         nu = ob.poiseuille_viscosity(traj, s)
         rows.append((d, nu, nu * ob.poiseuille_viscosity_error(traj, s), nu_t, nu / nu_t))
