@@ -297,14 +297,19 @@ def drive(plans, pool, store=None, timeout: float | None = None, capacity: int |
 
     pool: Inline, Local or Dask; store: a validate.cache.Cache (None: nothing reused or kept);
     timeout: wall-clock limit of one task, s (None: none; ignored in this process);
-    capacity: tasks in flight at once (default one per worker; 1 for timing phases);
+    capacity: tasks in flight at once (1 for timing phases; default two per worker, so that a
+    worker finds its next task queued while this process stores the last result and plans the
+    next; one per worker with a timeout, whose clock starts at submission, or with timed lanes);
     on_done(i, outcome) as each plan ends; on_task(task, result) as each task result arrives
     (from a worker or the store); on_new(task) as each task is planned; env: environment
     variables of every task; lanes: per plan 0 (ordinary) or 1 (timed): at most one timed task
     in flight at a time, on a worker kept for it while timed work remains, the ordinary tasks on
     the other workers (one worker, or capacity 1: the plans in order, as without lanes).
     """
-    d = _Driver(pool, store, timeout, capacity or pool.workers, on_done, on_task)
+    if capacity is None:
+        queue = timeout is None and not any(lanes or []) and not isinstance(pool, Inline)
+        capacity = pool.workers * (2 if queue else 1)
+    d = _Driver(pool, store, timeout, capacity, on_done, on_task)
     d.on_new, d.env = on_new, dict(env or {})
     return d.run(plans, lanes)
 
