@@ -129,3 +129,41 @@ def test_timed_lane_one_task_at_a_time_beside_the_ordinary_work():
     assert any(a < t_last and b > t_first for a, b, _ in ordinary)  # they did run beside each other
     serial = drive([plan(span, range(2)), plan(span, range(2))], Inline(), lanes=[0, 1])
     assert [len(o.get()) for o in serial] == [2, 2]
+
+
+def test_two_tasks_per_worker_in_flight_unless_timed_or_limited():
+    """The parallel phases keep two tasks per worker in flight (a worker finds its next task
+    queued while this process stores the last result); a timeout (its clock starts at
+    submission), timed lanes and capacity 1 keep one per worker, or one in all."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    class Counting:
+        workers, kind = 2, "threads"
+
+        def __init__(self):
+            self.ex, self.lock, self.now, self.most = ThreadPoolExecutor(2), threading.Lock(), 0, 0
+
+        def submit(self, fn, *args):
+            with self.lock:
+                self.now += 1
+                self.most = max(self.most, self.now)
+            f = self.ex.submit(fn, *args)
+            f.add_done_callback(self._done)
+            return f
+
+        def _done(self, f):
+            with self.lock:
+                self.now -= 1
+
+        def shutdown(self):
+            self.ex.shutdown()
+
+    for kw, most in [({}, 4), ({"timeout": 60}, 2), ({"lanes": [0, 1]}, 2), ({"capacity": 1}, 1)]:
+        pool = Counting()
+        try:
+            out = drive([plan(square, range(12)), plan(square, range(3))], pool, **kw)
+        finally:
+            pool.shutdown()
+        assert out[0].get() == [x * x for x in range(12)] and out[1].get() == [0, 1, 4]
+        assert pool.most == most, (kw, pool.most)
