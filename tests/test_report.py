@@ -69,8 +69,9 @@ def test_workprecision_warms_up_once_per_series_on_its_cheapest_point(monkeypatc
 
 
 def test_workprecision_prepares_each_point_before_its_timed_runs(monkeypatch):
-    """An engine with a `prepare` (code generated per grid: lbmpy) builds each point's scene
-    after the warm-up and before the point's timed runs, so that no timed run generates code."""
+    """Each point's pre-flight runs (and is remembered) in the process before its timed runs,
+    and an engine with a `prepare` (code generated per grid: lbmpy) builds the point's scene
+    after the warm-up: no timed run pays for either."""
     import dataclasses
 
     from validate import adapters, cases
@@ -83,11 +84,13 @@ def test_workprecision_prepares_each_point_before_its_timed_runs(monkeypatch):
         ref, prepare=lambda sc: events.append(("prepare", sc.time["dt"]))))
     monkeypatch.setattr(wpm, "_WARM", set())
     monkeypatch.setattr(wpm, "simulate", lambda sc, *a, **k: events.append(("run", sc.time["dt"])) or real(sc, *a, **k))
+    real_vet = wpm.vet
+    monkeypatch.setattr(wpm, "vet", lambda sc, *a: events.append(("vet", sc.time["dt"])) or real_vet(sc, *a))
     wp = s.workprecision
     s = s.override({"workprecision.series": wp["series"][:1]})
     wpm.workprecision(s, engines=["reference"])
     v, r = wp["values"], wp["repeats"]
-    assert events == [("run", v[0])] + [e for x in v for e in [("prepare", x)] + [("run", x)] * r]
+    assert events == [("run", v[0])] + [e for x in v for e in [("vet", x), ("prepare", x)] + [("run", x)] * r]
 
 
 def test_workprecision_times_the_same_physics_once_across_cases(tmp_path, monkeypatch):

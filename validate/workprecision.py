@@ -28,7 +28,7 @@ from reference.scene import thaw
 from . import adapters, cache
 from .execute import HOST, Inline, Task, drive, value
 from .observables import observe
-from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
+from .runner import Runs, compared_with, provenance, simulate, unsupported, vet, vet_all
 
 
 _WARM = set()  # (engine, case, series) warmed up in this process
@@ -44,12 +44,14 @@ def timed_key(s, engine: str, repeats: int, warm) -> str:
 
 
 def _timed_runs(s, engine, repeats, label, unsafe, warm) -> dict:
-    """The warm-up (once per series in this process), the engine's own preparation of this
+    """The warm-up (once per series in this process), the point's pre-flight in this process
+    (remembered, so that the timed runs do not pay for it), the engine's own preparation of the
     point's scene (its `prepare`, if it has one: code it generates per grid), and `repeats`
     timed runs."""
     if (engine, s.id, label) not in _WARM:
         simulate(warm or s, engine, unsafe, fresh=True)
         _WARM.add((engine, s.id, label))
+    vet(s, unsafe)
     adapters.prepare(engine, s)
     walls, setups, runs = [], [], []
     for _ in range(repeats):

@@ -43,7 +43,7 @@ from .. import adapters, cases
 from ..adapters.child import EngineError
 from ..adapters.reference import resources
 from ..observables import Unmeasurable, observe
-from ..runner import Runs, simulate, unsupported, vet_all
+from ..runner import Runs, simulate, unsupported, vet, vet_all
 
 DROPPED = ("expect", "convergence", "stability", "quick", "workprecision")
 
@@ -248,6 +248,7 @@ def measure_point(problem, route, scene, value, repeats: int, warm: bool, judges
     other = judge(scene, {} if judges is None else judges)
     if warm or in_child is None:
         in_child = timed_run(scene, route.engine)[3]
+    vet(scene)  # the pre-flight, remembered in this process: not in the timed runs
     adapters.prepare(route.engine, scene)  # code generated for this point's grid, untimed
     peak, kind = None, "child_rss"
     if not in_child:
