@@ -165,7 +165,7 @@ def mlups(quick: bool) -> dict:
     sizes = [128] if quick else [256, 1024]
     repeats = 1 if quick else 3
     cores = min(2, os.cpu_count() or 1)
-    thread_counts = sorted({1, cores})
+    thread_counts = [1] if quick else sorted({1, cores})  # the short mode: one thread
     rows, notes, roof = [], [], {}
     for t in thread_counts:
         bw = triad_bandwidth(t, 2 ** 21 if quick else 2 ** 24, 2 if quick else 5)
@@ -214,6 +214,9 @@ def mlups(quick: bool) -> dict:
     notes.append("storage of the numba kernels: planes padded to " + ", ".join(
         f"{n}^2 -> {layout(n, n)[0]} x {layout(n, n)[1]}" for n in sizes) + " (reference.lbm.kernels.layout: "
                  "each of a step's 18 memory streams in its own L1 set; docs/lbm.md)")
+    if quick:
+        notes.append("short mode: one size on one thread; the full report adds the sizes 256 and 1024 on "
+                     f"{cores} threads")
     notes.append(f"mlups: median over {'one round' if quick else 'two alternating rounds'} of repeats; best_mlups: the fastest repeat; "
                  "cpu_mlups: cells x steps x threads / median CPU seconds (what the kernel does per core it is "
                  "given on a shared machine); of_roofline and vs_best_lbmpy use the wall medians, "
