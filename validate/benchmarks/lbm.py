@@ -215,7 +215,7 @@ def mlups(quick: bool) -> dict:
         f"{n}^2 -> {layout(n, n)[0]} x {layout(n, n)[1]}" for n in sizes) + " (reference.lbm.kernels.layout: "
                  "each of a step's 18 memory streams in its own L1 set; docs/lbm.md)")
     if quick:
-        notes.append("short mode: one size on one thread; the full report adds the sizes 256 and 1024 on "
+        notes.append("short mode: 128^2 on one thread; the full report runs 256^2 and 1024^2 on 1 and "
                      f"{cores} threads")
     notes.append(f"mlups: median over {'one round' if quick else 'two alternating rounds'} of repeats; best_mlups: the fastest repeat; "
                  "cpu_mlups: cells x steps x threads / median CPU seconds (what the kernel does per core it is "
