@@ -89,8 +89,10 @@ def test_converge_json(tmp_path):
 
 
 def test_workprecision_json(tmp_path):
+    from validate import cases
+    wp = cases.load("mass_spring.harmonic", quick=True).workprecision
     rc, rows, _ = cli("workprecision", "mass_spring.harmonic", "--quick", "--json", store=tmp_path)
-    assert rc == 0 and len(rows) == 4 * 3
+    assert rc == 0 and len(rows) == len(wp["series"]) * len(wp["values"]) == 4 * 2
     for r in rows:
         assert {"engine", "series", "parameter", "value", "error", "median_s", "min_s"} <= set(r)
         assert 0 < r["min_s"] <= r["median_s"]
