@@ -36,7 +36,9 @@ def _half_grid(nx, ny) -> np.ndarray:
     m, n = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     keep = (m * ny + n <= (-m % nx) * ny + (-n % ny)).ravel()
     kx, ky = 2 * np.pi * m.ravel()[keep] / nx, 2 * np.pi * n.ravel()[keep] / ny
-    return np.exp(-1j * (kx[:, None] * C[:, 0] + ky[:, None] * C[:, 1]))
+    phase = np.exp(-1j * (kx[:, None] * C[:, 0] + ky[:, None] * C[:, 1]))
+    phase.flags.writeable = False  # shared by every call through the cache
+    return phase
 
 
 def growth(omega_plus, omega_minus, U, nx=32, ny=32, angle=0.0) -> float:
