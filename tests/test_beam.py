@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from reference import beam as rb
-from reference import lattices
+from reference.theory import lattices
 from reference.schema import SceneError
 from reference.scene import from_dict, thaw
 from validate import cases

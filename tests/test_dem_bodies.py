@@ -116,7 +116,7 @@ def test_dashpots_shrink_the_limit_as_their_damping_ratio():
 
 
 def test_homogenised_lattice_equals_the_judges_closed_form():
-    from reference import lattices
+    from reference.theory import lattices
     from validate.analytic.dem_bodies import sc_moduli
     x, box = lattices.simple_cubic(3, 3, 3, 1e-3)
     i, j, dx = lattices.bonds(x, 1.5e-3, box)

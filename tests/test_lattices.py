@@ -1,11 +1,11 @@
 """Lattice generators, packing fractions, noise, Maxwell counting and homogenised constants
-(reference/lattices.py; chapter 10.2.4, docs/sources.md "Lattices")."""
+(reference/theory/lattices.py; chapter 10.2.4, docs/sources.md "Lattices")."""
 import math
 
 import numpy as np
 import pytest
 
-from reference import lattices as L
+from reference.theory import lattices as L
 
 
 @pytest.mark.parametrize("make, expected, z", [

@@ -11,7 +11,8 @@ Statics two ways ([time] solver):
              viscous damping, until the relative residual force sum|F| / sum|f_ext| < tolerance.
 Trajectory: x (2, N, 2) rest and final positions; fields "stations", "curve" (deflection w(x),
 m, positive down) and "deflection" (w at the tip / midspan station); meta: residual, iterations,
-solve_s, floppy (mechanisms of the network, Maxwell counting).
+solve_s, network (the live springs i, j (B,) and the fixed dofs (F,): what the judges count the
+network's mechanisms on).
 """
 from __future__ import annotations
 
@@ -116,7 +117,7 @@ def _reduced(lat):
 
 def floppy_modes(lat) -> int:
     """Mechanisms of the supported network: free dofs - rank(K_ff) (Maxwell-Calladine count)."""
-    from ..lattices import maxwell_count
+    from ..theory.lattices import maxwell_count
 
     d = lat.x[lat.j] - lat.x[lat.i]
     live = lat.k > 0
@@ -235,7 +236,8 @@ def simulate(scene) -> Trajectory:
         raise SceneError(scene.path, "effects.diagonal" if scene.geometry["lattice"] == "square" else "effects",
                          _message(e)) from None
     meta = dict(solver=scene.time["solver"], solve_s=solve_s, rows=lat.rows, setup_s=setup, n_sites=lat.n,
-                n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H)
+                n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H,
+                network=dict(i=lat.i[lat.k > 0], j=lat.j[lat.k > 0], fixed=lat.fixed))
     if scene.time["solver"] == "direct":
         u = u_d
         meta.update(run_s=solve_s, steps=0, residual=0.0)

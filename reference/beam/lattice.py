@@ -134,7 +134,7 @@ def build(geometry, k: float, k_diag: float | None, P: float) -> Lattice:
 
 def _springs(x, a, lattice, k, k_diag):
     """Nearest-neighbour springs (and square diagonals): i, j, k (B,), r0 (B,)."""
-    from ..lattices import bonds
+    from ..theory.lattices import bonds
 
     cut = 1.5 * a if (lattice == "square" and k_diag is not None) else 1.1 * a
     i, j, dx = bonds(x, cut)

@@ -43,7 +43,7 @@ METHOD = fx.method(
             "speed": nonnegative("pour: random initial speed amplitude, m/s", 0.0),
             "seed": Field("int", 0, "pour: random seed"),
             "polydispersity": nonnegative("pour: radii uniform in R (1 +- p)", 0.0),
-            "lattice": Field("str", "sc", "body: lattice of the sites (reference.lattices): simple "
+            "lattice": Field("str", "sc", "body: lattice of the sites (reference.theory.lattices): simple "
                              "cubic, face-centred cubic, hexagonal close packed", ("sc", "fcc", "hcp")),
             "shape": Field("str", "ball", "body: the cut", ("ball", "block")),
             "size": positive("body: ball radius, or the block's largest half-edge, in pitches", 4.1),

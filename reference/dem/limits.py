@@ -83,7 +83,7 @@ def bond_omega(s: System, bond) -> float:
     eigenvalue of M^-1/2 A^T k A M^-1/2, A the compatibility matrix of the bonds (10.2.4)."""
     from scipy.sparse import diags
     from scipy.sparse.linalg import eigsh
-    from ..lattices import compatibility
+    from ..theory.lattices import compatibility
     if len(bond.i) == 0:
         return 0.0
     A = compatibility(s.n, bond.i, bond.j, s.image(s.x0[bond.j] - s.x0[bond.i]))

@@ -95,9 +95,9 @@ def particles(scene) -> System:
 
 
 def lattice_sites(kind: str, reach: float, a: float):
-    """Sites of a lattice of nearest-neighbour pitch a (reference.lattices, 10.2.4) within
+    """Sites of a lattice of nearest-neighbour pitch a (reference.theory.lattices, 10.2.4) within
     `reach` (m) of a site placed at the origin, in each axis: (M, 3), m."""
-    from .. import lattices
+    from ..theory import lattices
     n = int(np.ceil(reach / a)) + 2
     if kind == "sc":
         x, _ = lattices.simple_cubic(2 * n + 1, 2 * n + 1, 2 * n + 1, a)
@@ -126,7 +126,7 @@ def _body(scene, system):
     if len(x) == 0:
         raise SceneError(scene.path, "geometry.size", "the body holds no lattice site")
     if g["jitter"] > 0:
-        from ..lattices import perturbed
+        from ..theory.lattices import perturbed
         x = perturbed(x, g["jitter"] * R, g["seed"])
     x = x + _vec3(g["centre"], scene, "geometry.centre")
     if g["drop_height"] is not None:  # the lowest point: of the cap's sphere for a smooth surface

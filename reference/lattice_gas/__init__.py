@@ -343,7 +343,10 @@ def simulate(scene) -> Trajectory:
         site_updates=steps * tm["ensemble"] * system.shape[0] * system.shape[1],
         force_probability=R.used_probability(system.force_digits) if system.force_digits else 0.0,
         wall_probability=R.used_probability(system.wall_digits) if system.wall_digits else 0.0,
-        terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in system.terms]))
+        terms=[f"{t_.spec.effect}:{t_.spec.model}" for t_ in system.terms],
+        # the links in the bit order of the counts, for the judges' coarse-graining
+        lattice=dict(name=system.lat.name, mx=system.lat.mx, my=system.lat.my, scale=system.lat.scale,
+                     row_height=system.lat.row_height, site_area=system.lat.site_area)))
 
 
 # --- pre-flight ------------------------------------------------------------------------------------

@@ -6,7 +6,8 @@ uniform slip u_s = F (16 Lambda - 3) / (24 nu), Lambda = (tau+ - 1/2)(tau- - 1/2
 exact for TRT at Lambda = 3/16): Ginzburg & d'Humieres 2003, Phys. Rev. E 68:066614; Krueger et al.
 2017 sec. 5.3.3. Couette: u linear between the wall speeds. Taylor-Green / shear wave: decay as
 exp(-nu |k|^2 t) with nu = c_s^2 (tau - 1/2) (Krueger et al. 2017 sec. 4.1). Cavity: Ghia, Ghia &
-Shin 1982 (cases/data/ghia1982_re100.csv, PROVENANCE-lbm.md). Linear stability: reference.lbm.stability.
+Shin 1982 (cases/data/ghia1982_re100.csv, PROVENANCE-lbm.md). Linear stability: the judges' own
+von Neumann analysis, validate.analytic.lbm_stability.
 """
 from __future__ import annotations
 
@@ -15,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from reference.lbm.stability import velocity_limit
 from reference.schema import SceneError
 from ..needs import PRESENT
 from . import SOLUTIONS, VALUES
+from .lbm_stability import speed_limit
 from .sph import poiseuille_series
 
 DATA = Path(__file__).resolve().parents[2] / "cases" / "data"
@@ -139,9 +140,10 @@ def viscosity(scene) -> float:
 
 @VALUES.register("lbm_velocity_limit")
 def lbm_velocity_limit(scene) -> float:
-    """Largest stable uniform-flow speed (along x) on the scene's grid, von Neumann."""
+    """Largest stable uniform-flow speed (along x) on the scene's grid, von Neumann
+    (validate.analytic.lbm_stability)."""
     lat = lattice(scene)
-    return velocity_limit(lat.omega_plus, lat.omega_minus, lat.nx, lat.ny)
+    return speed_limit(lat.omega_plus, lat.omega_minus, lat.nx, lat.ny)
 
 
 def ghia(line: str):

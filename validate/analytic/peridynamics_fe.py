@@ -70,16 +70,13 @@ def displacement(points, L, W, H, strain, nu=0.25, cells=8):
     return out
 
 
-def fe_displacement(scene, points, body=None):
-    """The scene's FE reference at PD sites `points` (P, 3) in box coordinates, m; `body`
-    (a, box) from the run when given, else from the scene."""
-    from reference import peridynamics as pd
-
+def fe_displacement(scene, points, body):
+    """The scene's FE reference at PD sites `points` (P, 3) in box coordinates, m, for the run's
+    lattice `body` (its spacing a and box (3,), m: Trajectory.meta["geometry"])."""
     g = scene.effects.get("grips")
     if g is None or g.model != "displacement" or g.params["axis"] != "x":
         raise SceneError(scene.path, "effects.grips", "the FE reference needs [effects.grips] model = "
                          "'displacement', axis = 'x'", ("displacement",))
-    body = body or pd.Body(scene)
     x_face = max(1, int(round(g.params["thickness"] / body.a))) * body.a
     L = body.box[0] - 2 * x_face
     q = np.asarray(points, float) - np.array([x_face, 0.0, 0.0])

@@ -11,8 +11,11 @@
   1937, Proc. R. Soc. A 158:499).
 - Martin & Moyce 1952 (Phil. Trans. R. Soc. A 244:312) surge front: cases/data/martin_moyce_1952.csv.
 
-SOLUTIONS here return the reference VELOCITY (S, N, 2) at the fluid particles' positions
-(initial ones unless `y` / `x` is given): the channel flows keep each particle on its row.
+SOLUTIONS here return the reference VELOCITY (S, N, 2) at the fluid particles' positions `y` /
+`x` (S, N) / (S, N, 2), the trajectory's (the channel flows keep each particle on its row).
+- Time-step boundary: the dispersion relation of the linearised SPH equations on the at-rest
+  square lattice (sph_dt_crit; Morris 1996, PASA 13:97; Dehnen & Aly 2012, MNRAS 425:1068, sec. 5),
+  with the judges' own kernels (validate.analytic.sph_kernels): no engine code.
 """
 from __future__ import annotations
 
@@ -20,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reference.schema import SceneError
 from . import SOLUTIONS, VALUES
 
 DATA = Path(__file__).resolve().parents[2] / "cases" / "data"
@@ -50,16 +54,10 @@ def _nu(scene):
     return scene.effects["viscosity"].params["nu"]
 
 
-def _initial_fluid(scene):
-    from reference.sph import State
-    S = State(scene)
-    return S.x[: S.nf]
-
-
-def _profile(scene, t, fn, y=None):
-    x0 = _initial_fluid(scene)
+def _profile(t, y, fn):
+    """fn(y_k, t_k) as the x component of (S, N, 2) at the given particle heights y (S, N)."""
     t = np.atleast_1d(np.asarray(t, float))
-    y = np.broadcast_to(x0[:, 1], (len(t), len(x0))) if y is None else np.asarray(y)
+    y = np.broadcast_to(np.asarray(y, float), (len(t),) + np.shape(y)[-1:])
     out = np.zeros(y.shape + (2,))
     for k, tk in enumerate(t):
         out[k, :, 0] = fn(y[k], tk)
@@ -67,26 +65,25 @@ def _profile(scene, t, fn, y=None):
 
 
 @SOLUTIONS.register("poiseuille_startup")
-def poiseuille_startup(scene, t, y=None):
-    """Morris, Fox & Zhu 1997 Poiseuille series at the particles (S, N, 2), m/s."""
+def poiseuille_startup(scene, t, y):
+    """Morris, Fox & Zhu 1997 Poiseuille series at the particle heights y (S, N): (S, N, 2), m/s."""
     L, F, nu = scene.geometry["height"], scene.effects["gravity"].params["gx"], _nu(scene)
-    return _profile(scene, t, lambda yy, tk: poiseuille_series(yy, tk, F, nu, L), y)
+    return _profile(t, y, lambda yy, tk: poiseuille_series(yy, tk, F, nu, L))
 
 
 @SOLUTIONS.register("couette_startup")
-def couette_startup(scene, t, y=None):
-    """Morris, Fox & Zhu 1997 Couette series at the particles (S, N, 2), m/s."""
+def couette_startup(scene, t, y):
+    """Morris, Fox & Zhu 1997 Couette series at the particle heights y (S, N): (S, N, 2), m/s."""
     L, V, nu = scene.geometry["height"], scene.geometry["wall_velocity"], _nu(scene)
-    return _profile(scene, t, lambda yy, tk: couette_series(yy, tk, V, nu, L), y)
+    return _profile(t, y, lambda yy, tk: couette_series(yy, tk, V, nu, L))
 
 
 @SOLUTIONS.register("taylor_green")
-def taylor_green(scene, t, x=None):
-    """Taylor-Green velocity (S, N, 2) at positions x (S, N, 2) (default: the initial ones)."""
+def taylor_green(scene, t, x):
+    """Taylor-Green velocity (S, N, 2) at the particle positions x (S, N, 2)."""
     k = 2 * np.pi / scene.geometry["width"]
     U, nu = scene.initial["U"], _nu(scene)
     t = np.atleast_1d(np.asarray(t, float))
-    x = np.broadcast_to(_initial_fluid(scene), (len(t),) + _initial_fluid(scene).shape) if x is None else x
     decay = np.exp(-2 * nu * k * k * t)[:, None]
     return np.stack([U * np.sin(k * x[..., 0]) * np.cos(k * x[..., 1]) * decay,
                      -U * np.cos(k * x[..., 0]) * np.sin(k * x[..., 1]) * decay], -1)
@@ -114,25 +111,72 @@ def martin_moyce(a_inches: float = 2.25):
     return rows[keep, 1], rows[keep, 2]
 
 
+DT_EFFECTS = {"density": ("summation",), "eos": ("linear", "tait"), "pressure": ("symmetric",)}
+
+
+def _dispersion_scene(scene):
+    """SceneError unless the scene is the at-rest periodic lattice the dispersion relation covers."""
+    g, eff = scene.geometry, scene.effects
+    if g["kind"] != "periodic":
+        raise SceneError(scene.path, "geometry.kind", "sph_dt_crit is the periodic lattice's", ("periodic",))
+    for name, models in DT_EFFECTS.items():
+        if name not in eff or eff[name].model not in models:
+            raise SceneError(scene.path, f"effects.{name}", "the dispersion relation of sph_dt_crit covers "
+                             f"{name} models {list(models)} only", models)
+    extra = sorted(set(eff) - set(DT_EFFECTS) - {"gravity"})
+    if extra:
+        raise SceneError(scene.path, f"effects.{extra[0]}", "sph_dt_crit covers pressure forces only "
+                         "(velocity-independent, no walls)", sorted(DT_EFFECTS))
+    if scene.initial["velocity"] != "rest":
+        raise SceneError(scene.path, "initial.velocity", "sph_dt_crit linearises about rest", ("rest",))
+
+
+def omega2_lattice(kern, h, dx, box, c2, p, rho0):
+    """omega^2 (K,) of the largest branch of the linearised SPH equations on the square lattice of
+    spacing dx at rest, rad^2/s^2, for every wave number k = 2 pi (m/Lx, n/Ly) of the periodic box
+    (2,) m (Morris 1996, PASA 13:97; Dehnen & Aly 2012, sec. 5). With summation density
+    (rho_i = sum_j m W_ij, eq. 10.10, m = rho0 / sum_lattice W so that rho = rho0 on the lattice),
+    the symmetric pressure force a_i = -sum_j m (P_i + P_j) grad_i W_ij (P = p / rho^2,
+    Monaghan 1992 eq. 3.4) and a plane wave u_j = u e^{i k.x_j}:
+        omega^2 u = [m^2 beta G G^T + 2 m P sum_j H(r_j) (1 - cos k.r_j)] u,
+        G = sum_j grad W(r_j) sin(k.r_j),  beta = dP/drho = c^2/rho^2 - 2 p/rho^3,
+    H the Hessian of W, r_j the lattice vectors to the neighbours; c2 = dp/drho (m^2/s^2) and p
+    (Pa) at rho0."""
+    n = int(np.ceil(kern.support * h / dx))
+    a, b = np.meshgrid(np.arange(-n, n + 1), np.arange(-n, n + 1), indexing="ij")
+    r = np.column_stack([a.ravel(), b.ravel()]) * dx
+    d = np.hypot(r[:, 0], r[:, 1])
+    m = rho0 / float(kern.w(d, h).sum())
+    keep = (d > 0) & (d < kern.support * h)
+    r, d = r[keep], d[keep]
+    e = r / d[:, None]
+    dW, ddW = kern.dw(d, h), kern.ddw(d, h)
+    H = ddW[:, None, None] * e[:, :, None] * e[:, None, :] \
+        + (dW / d)[:, None, None] * (np.eye(2) - e[:, :, None] * e[:, None, :])
+    nx, ny = (int(round(L / dx)) for L in box)
+    kx, ky = np.meshgrid(2 * np.pi * np.arange(nx) / box[0], 2 * np.pi * np.arange(ny) / box[1], indexing="ij")
+    k = np.column_stack([kx.ravel(), ky.ravel()])
+    kr = k @ r.T  # (K, J)
+    G = np.sin(kr) @ (dW[:, None] * e)  # (K, 2)
+    beta = c2 / rho0**2 - 2 * p / rho0**3
+    A = m * m * beta * G[:, :, None] * G[:, None, :] + 2 * m * p / rho0**2 * np.einsum("kj,jab->kab", 1 - np.cos(kr), H)
+    return np.linalg.eigvalsh(A)[:, -1]
+
+
 @VALUES.register("sph_dt_crit")
 def sph_dt_crit(scene) -> float:
-    """2 / omega_max of the linearised SPH equations about the scene's initial state, s: the exact
-    stability boundary of semi-implicit Euler and Verlet (h omega < 2, cf. 10.2.3), with
-    omega_max^2 the largest eigenvalue of -d(accel)/dx by power iteration on central
-    finite-difference Jacobian-vector products (velocity-independent forces only)."""
-    from reference import sph
-    _, _, x0, v0, accel = sph.build(scene)
-    rng = np.random.default_rng(0)
-    u = rng.standard_normal(x0.shape)
-    eps = 1e-7 * scene.geometry["dx"]
-    lam = 0.0
-    for _ in range(300):
-        u /= np.linalg.norm(u)
-        Ju = -(accel(x0 + eps * u, v0) - accel(x0 - eps * u, v0)) / (2 * eps)
-        lam_new = float(u.ravel() @ Ju.ravel())
-        u = Ju
-        if abs(lam_new - lam) < 1e-10 * abs(lam_new):
-            lam = lam_new
-            break
-        lam = lam_new
-    return float(2.0 / np.sqrt(lam))
+    """2 / omega_max of the linearised SPH equations on the scene's lattice at rest, s: the exact
+    stability boundary of semi-implicit Euler and Verlet (h omega < 2, cf. 10.2.3), omega_max the
+    largest frequency of the dispersion relation omega2_lattice over the box's wave numbers."""
+    from .sph_kernels import kernel
+
+    _dispersion_scene(scene)
+    g, eos = scene.geometry, scene.effects["eos"].params
+    try:
+        kern = kernel(g["kernel"])
+    except KeyError as err:
+        raise SceneError(scene.path, "geometry.kernel", str(err.args[0])) from None
+    # both EOS give dp/drho = c0^2 at rho0 (linear everywhere, Tait through B = rho0 c0^2 / gamma)
+    w2 = omega2_lattice(kern, g["h_factor"] * g["dx"], g["dx"], np.array([g["width"], g["height"]]),
+                        eos["c0"] ** 2, eos["p_background"], g["rho0"])
+    return float(2.0 / np.sqrt(w2.max()))

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from reference import beam as rb
-from reference import lattices as L
+from reference.theory import lattices as L
 from reference.scene import from_dict, thaw
 from .. import cases
 from . import benchmark

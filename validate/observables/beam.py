@@ -1,17 +1,18 @@
 """Observables of the lattice beam (reference.beam) and of its peers (skfem, lammps).
 
 Every beam engine returns fields "deflection" (1,) and "curve" (M,) at the same stations, so
-these observables are engine-independent. The FEA and direct-solve references are other runs
-of the scene (two-run observables: a check names the engine in `against`, the runner runs it).
+these observables are engine-independent. The FEA and the direct solve are other ENGINES' runs
+of the scene: the pair observables (fea_ratio, continuum_error, direct_difference) compare two
+engines, stated as such (a check names the other engine in `against`, the runner runs it); the
+judges' own values are the beam theory of validate.analytic.beam.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from reference import beam as rb
-from reference import lattices
+from reference.theory import lattices
 from ..analytic.beam import beam_theory
-from . import observable
+from . import Unmeasurable, observable
 
 
 def deflection_of(traj) -> float:
@@ -28,7 +29,7 @@ def deflection(traj, scene) -> float:
 @observable("fea_ratio", method="beam", pair=True)
 def fea_ratio(traj, other, scene) -> float:
     """DEM/FEA: this engine's deflection over the other run's (against = "skfem": the plane-stress
-    FEA at geometry.fea_cells)."""
+    FEA engine at geometry.fea_cells; an engine-vs-engine comparison)."""
     return deflection_of(traj) / deflection_of(other)
 
 
@@ -110,9 +111,16 @@ def dynamics_slowdown(traj, other, scene) -> float:
 
 @observable("floppy_modes", method="beam")
 def floppy_modes(traj, scene) -> float:
-    """Mechanisms of the supported spring network (Maxwell-Calladine: free dofs - rank)."""
-    lat, _ = rb.build(scene)
-    return float(rb.floppy_modes(lat))
+    """Mechanisms of the run's supported spring network (Maxwell-Calladine: free dofs - rank),
+    counted on the network the engine recorded (meta["network"]: springs i, j, fixed dofs) at its
+    rest positions x[0]."""
+    net = traj.meta.get("network")
+    if net is None:
+        raise Unmeasurable(f"{scene.path}: floppy_modes needs the run's spring network in "
+                           "Trajectory.meta['network']; this engine does not record it")
+    x0 = traj.x[0]
+    i, j = np.asarray(net["i"]), np.asarray(net["j"])
+    return float(lattices.maxwell_count(len(x0), i, j, x0[j] - x0[i], fixed_dofs=net["fixed"])["floppy"])
 
 
 def _patch_constants(scene):

@@ -3,6 +3,7 @@ agreement with LAMMPS), pouring (packing fraction, rest), stability (overlap / r
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from . import Unmeasurable, observable
 from ..analytic import dem as ref
@@ -83,6 +84,16 @@ def _image(dx, length, periodic):
     return np.where(periodic, dx - length * np.round(dx / length), dx)
 
 
+def _pairs(x, cut, lo, periodic, length):
+    """Pairs (P, 2) closer than cut, by scipy's cKDTree (the judges' own search, not the engine's
+    bins): periodic axes wrapped into the box, the others in a box too large to wrap."""
+    y = x - lo
+    span = np.where(periodic, length, np.ptp(y, axis=0) + 4 * cut + 1.0)
+    y = np.where(periodic, np.mod(y, length), y - y.min(0))
+    y = np.where(y >= span, 0.0, y)  # mod can round up to the box length
+    return cKDTree(y, boxsize=span).query_pairs(cut, output_type="ndarray")
+
+
 def _contact_force(traj):
     return np.linalg.norm(traj.fields["f"][:, 0], axis=1)
 
@@ -116,11 +127,10 @@ def peak_overlap(traj, scene) -> float:
 @observable("max_overlap_ratio", method=M)
 def max_overlap_ratio(traj, scene) -> float:
     """Largest overlap over the run divided by the smallest radius (pairs and walls)."""
-    from reference.neighbors import pairs_within
     (lo, hi, per, length), R = _box(scene), traj.fields["radius"]
     worst = 0.0
     for x in traj.x:
-        p = pairs_within(x, 2 * R.max(), lo, hi, per, radii=R)
+        p = _pairs(x, 2 * R.max(), lo, per, length)
         if len(p):
             r = np.linalg.norm(_image(x[p[:, 0]] - x[p[:, 1]], length, per), axis=1)
             worst = max(worst, float(np.max(R[p[:, 0]] + R[p[:, 1]] - r)))

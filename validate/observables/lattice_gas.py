@@ -6,19 +6,42 @@ Statistical errors are batch errors: the estimate repeated on B independent batc
 ensemble member split into `BLOCKS` time blocks for steady flows; one member per batch for
 decays), error = std / sqrt(B). `*_error` observables return that error relative to the value.
 Exact observables (mass, momentum, row momentum drifts) are integers: bitwise conservation.
+The links' momenta (in the bit order of the counts) come from the run, Trajectory.meta["lattice"].
 """
 from __future__ import annotations
 
 import numpy as np
 
-from reference import lattice_gas as lg
+from types import SimpleNamespace
+
+from reference.schema import SceneError
 from . import Unmeasurable, observable
 
 BLOCKS = 4
 
 
-def _system(scene):
-    return lg.System(scene)
+def _lattice(traj, scene):
+    """The run's lattice (name, mx, my (nbits,) integer link momenta, scale (sx, sy), row_height,
+    site_area) from Trajectory.meta["lattice"]; unmeasurable without it."""
+    lat = traj.meta.get("lattice")
+    if lat is None:
+        raise Unmeasurable(f"{scene.path}: the lattice-gas fields need the run's links in "
+                           "Trajectory.meta['lattice']; this engine does not record them")
+    return SimpleNamespace(**{k: np.asarray(v) if k in ("mx", "my") else v for k, v in lat.items()})
+
+
+def wavevector(scene, lat):
+    """(kx, ky) of the initial wave (1/lattice unit): 2 pi modes over the box's length along
+    initial.direction (x: nx, y: ny row_height; diagonal on the square lattice with nx = ny)."""
+    ini, g = scene.initial, scene.geometry
+    m = 2 * np.pi * ini["modes"]
+    if ini["direction"] == "x":
+        return np.array([m / g["nx"], 0.0])
+    if ini["direction"] == "y":
+        return np.array([0.0, m / (g["ny"] * lat.row_height)])
+    if lat.name != "square" or g["nx"] != g["ny"]:
+        raise SceneError(scene.path, "initial.direction", "'diagonal' needs the square lattice with nx = ny")
+    return np.array([m / g["nx"], m / g["ny"]])
 
 
 # --- exact tier -----------------------------------------------------------------------------------
@@ -90,8 +113,8 @@ def _decay_rates(traj, scene):
     return jackknife(a, rate)
 
 
-def _k2(scene):
-    kv, _ = lg.wavevector(scene, _system(scene))
+def _k2(traj, scene):
+    kv = wavevector(scene, _lattice(traj, scene))
     return float(kv @ kv)
 
 
@@ -99,7 +122,7 @@ def _k2(scene):
 def shear_viscosity(traj, scene) -> float:
     """nu = gamma / k^2 from the exponential decay of the shear-wave amplitude, lattice units
     (linearised Navier-Stokes, eq. 10.36: d u / dt = nu laplacian u)."""
-    return float(_decay_rates(traj, scene)[0] / _k2(scene))
+    return float(_decay_rates(traj, scene)[0] / _k2(traj, scene))
 
 
 @observable("shear_viscosity_error", method="lattice_gas")
@@ -114,7 +137,7 @@ def _sound(traj, scene):
 
     a = _projection(traj, "mode_rho")
     t = traj.t
-    k = np.sqrt(_k2(scene))
+    k = np.sqrt(_k2(traj, scene))
 
     def model(t, a0, g, w, ph):
         return a0 * np.exp(-g * t) * np.cos(w * t + ph)
@@ -158,8 +181,7 @@ def profile(traj, scene, batch=None):
     mass a (R,), the top wall's x-momentum input per step and unit length, and the x-momentum
     flux upward across the line between fluid rows j, j+1 (R-1,) per step and unit length;
     averaged over `batch` = (member, sample indices) or over everything."""
-    sys_ = _system(scene)
-    lat = sys_.lat
+    lat = _lattice(traj, scene)
     sx, nx = lat.scale[0], scene.geometry["nx"]
     cnt, steps = traj.fields["acc_counts"], traj.fields["acc_steps"]
     chunk_start = traj.t - steps

@@ -3,16 +3,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.mass_spring import Chain
 from reference.schema import SceneError
 from ..needs import PRESENT
 from ..analytic import SOLUTIONS
 from . import Unmeasurable, observable
 
 
+def _rest(scene):
+    """Rest sites x_i = i a (N,), m, of the chain's [geometry] (n, spacing)."""
+    g = scene.geometry
+    return g["spacing"] * np.arange(g["n"], dtype=float)
+
+
 def _u(traj, scene):
     """Displacements (S, N) from the rest sites."""
-    return traj.x[..., 0] - Chain(scene.geometry).rest[:, 0]
+    return traj.x[..., 0] - _rest(scene)
 
 
 def _reference_u(traj, scene):
@@ -20,7 +25,7 @@ def _reference_u(traj, scene):
     if name is None:
         raise SceneError(scene.path, "analytic.solution", "this observable needs a reference solution",
                          sorted(SOLUTIONS))
-    return SOLUTIONS.get_fn(name)(scene, traj.t)[..., 0] - Chain(scene.geometry).rest[:, 0]
+    return SOLUTIONS.get_fn(name)(scene, traj.t)[..., 0] - _rest(scene)
 
 
 @observable("trajectory_error", method="mass_spring", needs={"analytic.solution": PRESENT})

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference import peridynamics as pd
-from reference.peridynamics.bonds import minimum_image
 from reference.schema import SceneError
 from ..needs import PRESENT
 from . import Unmeasurable, observable
@@ -20,9 +18,22 @@ class _Geometry:
 
 
 def _body(traj, scene):
-    """The run's own particles (Trajectory.meta["geometry"]), else rebuilt from the scene."""
+    """The run's own particles, Trajectory.meta["geometry"] (x0, box, periodic, grip, a, delta,
+    rho); unmeasurable without it (rebuilding them from the scene would judge the scene, not the run)."""
     g = traj.meta.get("geometry")
-    return _Geometry(g) if g is not None else _Geometry(pd.geometry_meta(pd.Body(scene)))
+    if g is None:
+        raise Unmeasurable(f"{scene.path}: the peridynamics observables need the run's particles in "
+                           "Trajectory.meta['geometry']; this engine does not record them")
+    return _Geometry(g)
+
+
+def minimum_image(d, box, periodic):
+    """d (..., 3) with one box length added or removed where |d| > L/2 on the periodic axes
+    (the minimum-image convention of a periodic box; LAMMPS wraps atoms into it)."""
+    d = np.array(d, float)
+    for ax in np.flatnonzero(periodic):
+        d[..., ax] -= box[ax] * np.round(d[..., ax] / box[ax])
+    return d
 
 
 def _disp(traj, scene, body=None):

@@ -1,15 +1,17 @@
 """Observables of SPH runs (reference.sph and the LAMMPS / PySPH peers: fluid x, v (S, N, 2),
-fields["p"] (S, N) where the engine provides them)."""
+fields["p"] (S, N) where the engine provides them). They read the run's spacing, smoothing
+length, kernel and mass from Trajectory.meta (dx, h, kernel, mass) and are unmeasurable without
+them; the kernel sums use the judges' own kernels (validate.analytic.sph_kernels)."""
 from __future__ import annotations
 
 import numpy as np
 
 from scipy.spatial import cKDTree
 
-from reference.sph.smoothing import KERNELS
 from reference.schema import SceneError
 from ..analytic import SOLUTIONS
 from ..analytic import sph as an
+from ..analytic.sph_kernels import kernel
 from ..needs import PRESENT
 from . import Unmeasurable, observable
 
@@ -180,9 +182,18 @@ def momentum_drift(traj, scene) -> float:
 
 # --- kernel interpolation (10.3-10.5) on the initial lattice --------------------------------
 
+def _meta(traj, key, why):
+    """traj.meta[key]; Unmeasurable naming the key when the engine did not record it."""
+    if key not in traj.meta:
+        raise Unmeasurable(f"{why} needs the run's {key!r} in the trajectory's meta; this engine "
+                           f"({traj.meta.get('engine', 'reference')}) does not record it")
+    return traj.meta[key]
+
+
 def _dx(traj, scene):
-    """The particle spacing of the run (a convergence study passes the base scene, not the swept one)."""
-    return traj.meta.get("dx", scene.geometry["dx"])
+    """The particle spacing of the run, meta["dx"] (a convergence study passes the base scene,
+    not the swept one, so the scene's is not the run's)."""
+    return _meta(traj, "dx", "the spacing-relative observables")
 
 
 def pairs(x, r_cut, box):
@@ -200,13 +211,17 @@ def pairs(x, r_cut, box):
 
 def _interp_setup(traj, scene):
     g = scene.geometry
-    K = KERNELS[traj.meta.get("kernel", g["kernel"])]
-    h = traj.meta.get("h", g["h_factor"] * g["dx"])
+    why = "the kernel interpolation sums"
+    try:
+        K = kernel(_meta(traj, "kernel", why))
+    except KeyError as err:
+        raise Unmeasurable(str(err.args[0])) from None
+    h = _meta(traj, "h", why)
     box = np.array([g["width"], g["height"]])
     x = traj.x[0]
     i, j, dx, r = pairs(x, K.support * h, box)
     rho = traj.fields["rho"][0]
-    V = traj.meta["mass"] / rho
+    V = _meta(traj, "mass", why) / rho
     return K, h, x, i, j, dx, r, V, box
 
 

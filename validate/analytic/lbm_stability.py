@@ -1,0 +1,60 @@
+"""The judges' own linear (von Neumann) stability analysis of D2Q9 BGK/TRT about a uniform flow,
+restated from the sources with the lattice written out here (no engine code: a wrong weight,
+velocity or collision in reference.lbm moves the measured boundary, not this theory).
+
+D2Q9 (Qian, d'Humieres & Lallemand 1992; Krueger et al. 2017 sec. 3.4): velocities c_a and
+weights w_a = 4/9 (rest), 1/9 (axes), 1/36 (diagonals), c_s^2 = 1/3; equilibrium
+    f^eq_a = w_a rho (1 + c.u / c_s^2 + (c.u)^2 / (2 c_s^4) - u.u / (2 c_s^2))  (eq. 10.38).
+Collide-stream (10.37, 10.42) linearised about f^eq(rho = 1, u = (U, 0)) multiplies a Fourier
+mode df e^{i k.x} per step by G(k) = E(k) [I - (w+ P+ + w- P-)(I - J)], with E = diag(e^{-i k.c_a})
+the streaming, P+- the projectors on the even / odd parts (f_a +- f_abar)/2 (TRT, Ginzburg 2005;
+BGK w+ = w-) and J = d f^eq / d f. Stable when max_k |eig G(k)| <= 1 (Sterling & Chen 1996,
+J. Comput. Phys. 123:196; Lallemand & Luo 2000, Phys. Rev. E 61:6546), k = 2 pi (m/nx, n/ny) the
+grid's own wave numbers.
+"""
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+VEL = np.array([(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)], float)
+WEIGHT = np.where(np.abs(VEL).sum(1) == 0, 4 / 9, np.where(np.abs(VEL).sum(1) == 1, 1 / 9, 1 / 36))
+CS2 = 1.0 / 3.0
+# the opposite of each velocity: c_abar = -c_a
+OPPOSITE = np.array([int(np.flatnonzero((VEL == -c).all(1))[0]) for c in VEL])
+
+
+def equilibrium_jacobian(u) -> np.ndarray:
+    """J_ab = d f^eq_a / d f_b (9, 9) at rho = 1, u (2,): f^eq depends on f through rho = sum f and
+    the momentum j = sum f c (u = j / rho), so J_ab = d f^eq_a/d rho + (d f^eq_a/d j) . c_b."""
+    cu, uu = VEL @ u, u @ u
+    # f^eq = w (rho + j.c/c_s^2 + (j.c)^2/(2 c_s^4 rho) - j.j/(2 c_s^2 rho)) at rho = 1, j = u
+    d_rho = WEIGHT * (1 - cu**2 / (2 * CS2**2) + uu / (2 * CS2))
+    d_j = WEIGHT[:, None] * (VEL / CS2 + cu[:, None] * VEL / CS2**2 - u[None, :] / CS2)
+    return d_rho[:, None] + d_j @ VEL.T
+
+
+def amplification(omega_plus, omega_minus, U, nx, ny, angle=0.0) -> float:
+    """max over the nx x ny grid's wave numbers of the spectral radius of G(k)."""
+    u = U * np.array([np.cos(angle), np.sin(angle)])
+    swap = np.eye(9)[OPPOSITE]
+    relax = omega_plus * 0.5 * (np.eye(9) + swap) + omega_minus * 0.5 * (np.eye(9) - swap)
+    M = np.eye(9) - relax @ (np.eye(9) - equilibrium_jacobian(u))
+    kx, ky = np.meshgrid(2 * np.pi * np.arange(nx) / nx, 2 * np.pi * np.arange(ny) / ny, indexing="ij")
+    E = np.exp(-1j * (kx.ravel()[:, None] * VEL[:, 0] + ky.ravel()[:, None] * VEL[:, 1]))  # (K, 9)
+    return float(np.abs(np.linalg.eigvals(E[:, :, None] * M[None])).max())
+
+
+@functools.lru_cache(maxsize=256)
+def speed_limit(omega_plus, omega_minus, nx, ny, angle=0.0, tol=1e-9, rtol=1e-6) -> float:
+    """Largest U (lattice units) with max_k |eig G| <= 1 + tol, bisected to rtol; capped at c_s."""
+    def stable(U):
+        return amplification(omega_plus, omega_minus, U, nx, ny, angle) <= 1 + tol
+    lo, hi = 0.0, np.sqrt(CS2)
+    if stable(hi):
+        return hi
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
