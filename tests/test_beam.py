@@ -172,3 +172,35 @@ def test_artifacts_write_pictures_and_vtu(tmp_path):
     assert len(m.points) == lat.n and m.point_data["displacement"].shape == (lat.n, 3)
     assert len(meshio.read(paths["fea.vtu"]).cells_dict["triangle"]) > 0
     assert all(paths[n].stat().st_size > 1000 for n in ("deflection.png", "deformed.png"))
+
+
+@pytest.mark.parametrize("case", ["beam.cantilever", "beam.three_point", "beam.square", "beam.stubby"])
+def test_judge_beam_geometry_and_constants_equal_the_engines(case):
+    """validate.analytic.beam restates L, H, rows, the station, P and (E, nu) from the scene's keys;
+    they equal the engine's lattice (reference.beam.build) and the skfem adapter's constants."""
+    from validate.analytic import beam as an
+
+    base = cases.load(case, quick=True)
+    for rows in (2, 3, 4, 5, 9):
+        for aspect in (2.0, 3.7, 10.0):
+            s = base.override({"geometry.rows": rows, "geometry.aspect": aspect})
+            lat, parts = rb.build(s)
+            g = an.Geometry(s)
+            assert (g.rows, g.P) == (lat.rows, parts["P"])
+            assert np.allclose([g.L, g.H, g.s, g.station], [lat.L, lat.H, lat.s, lat.station], rtol=1e-14)
+            assert an.constants(s) == constants(s)
+
+
+def test_floppy_modes_are_counted_on_the_runs_network():
+    """floppy_modes reads the network the engine recorded (meta['network']), never the scene;
+    without it the observable is n/a with the reason."""
+    from dataclasses import replace
+
+    from validate.observables import Unmeasurable
+    from validate.observables import beam as ob
+
+    s = cases.load("beam.square", quick=True).override({"geometry.rows": 4})
+    tr = rb.simulate(s)
+    assert ob.floppy_modes(tr, s) == rb.floppy_modes(rb.build(s)[0]) == 0
+    with pytest.raises(Unmeasurable, match="meta\\['network'\\]"):
+        ob.floppy_modes(replace(tr, meta={k: v for k, v in tr.meta.items() if k != "network"}), s)

@@ -168,3 +168,30 @@ def test_channel_profile_function_for_other_methods():
     out = poiseuille_channel(ny=8, tau=1.0)
     assert out["u"].shape == (8,) and out["wall_s"] > 0
     assert out["error"] == pytest.approx(1 / 3 / (8 ** 2 - 1), rel=1e-6)
+
+
+@pytest.mark.parametrize("tau,magic", [(0.5001, None), (0.51, None), (0.6, None), (1.0, None), (0.6, 0.25),
+                                       (0.51, 3 / 16)])
+def test_judge_von_neumann_limit_equals_the_engines(tau, magic):
+    """The judges' own von Neumann analysis (validate.analytic.lbm_stability: its own D2Q9 vectors,
+    weights and equilibrium) gives the engine's speed limit (reference.lbm.stability, used by the
+    pre-flight check) on the stability case's 16 x 16 grid, to the bisection's rtol 1e-6."""
+    from reference.lbm.stability import velocity_limit
+    from validate import cases
+    from validate.analytic import lbm as an
+
+    sets = {"effects.collision.tau": tau}
+    if magic is not None:
+        sets.update({"effects.collision.model": "trt", "effects.collision.magic": magic})
+    s = cases.load("lbm.stability", quick=True).override(sets)
+    lat = an.lattice(s)
+    engine = velocity_limit(lat.omega_plus, lat.omega_minus, lat.nx, lat.ny)
+    assert an.lbm_velocity_limit(s) == pytest.approx(engine, rel=2e-6)
+
+
+def test_judge_d2q9_lattice_equals_the_engines():
+    from reference.lbm.d2q9 import C, OPP, W
+    from validate.analytic.lbm_stability import CS2, OPPOSITE, VEL, WEIGHT
+
+    assert np.array_equal(VEL, C) and np.array_equal(OPPOSITE, OPP) and np.allclose(WEIGHT, W, rtol=0, atol=1e-16)
+    assert WEIGHT.sum() == pytest.approx(1.0) and np.allclose(WEIGHT @ (VEL[:, 0] ** 2), CS2)

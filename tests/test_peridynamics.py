@@ -117,3 +117,44 @@ def test_damage_is_volume_fraction_of_broken_bonds():
     alive[mine[: len(mine) // 2]] = False
     d = pb.damage(body.bi, body.bj, body.vol, alive, body.N)
     assert d[i] == pytest.approx((len(mine) // 2) / len(mine), rel=1e-12)
+
+
+def test_judge_lattice_spectrum_equals_the_engine_stiffness():
+    """The judges' plane-wave spectrum of the linearised PMB lattice (validate.analytic.peridynamics,
+    no engine code) against the engine's own: omega_max from the assembled sparse stiffness
+    (reference.peridynamics.omega_max) and the Silling-Askari sum over the engine's bond list,
+    on the stability case and a second horizon; the same lattice sum, so round-off (1e-12)."""
+    from validate import cases
+    from validate.analytic import peridynamics as an
+
+    for sets in (None, {"geometry.horizon_ratio": 2.5, "geometry.size": [7e-3, 8e-3, 9e-3]}):
+        s = cases.load("peridynamics.stability", quick=True)
+        s = s.override(sets) if sets else s
+        body, _, c, *_ = pd.build(s)
+        sa = pb.silling_askari_dt(body.bi, body.bj, body.r0, body.lam, body.vol, c, body.rho, body.N)
+        assert an.omega_max(s) == pytest.approx(pd.omega_max(s), rel=1e-12), sets
+        assert an.dt_silling_askari(s) == pytest.approx(sa, rel=1e-12), sets
+
+
+def test_judge_lattice_theory_refuses_what_it_does_not_cover():
+    from validate import cases
+    from validate.analytic import peridynamics as an
+
+    s = cases.load("peridynamics.stability", quick=True).override({"geometry.periodic": "xy"})
+    with pytest.raises(SceneError, match="geometry.periodic"):
+        an.dt_linear(s)
+
+
+def test_observables_without_the_runs_geometry_are_unmeasurable():
+    """No fallback to the scene: a trajectory without meta['geometry'] is n/a, with the reason."""
+    from dataclasses import replace
+
+    from validate.observables import Unmeasurable
+    from validate.observables import peridynamics as ob
+
+    s = scene(**{"time__t_end": 2e-7})
+    tr = pd.simulate(s)
+    bare = replace(tr, meta={k: v for k, v in tr.meta.items() if k != "geometry"})
+    assert ob.center_damage(tr, s) == 0.0
+    with pytest.raises(Unmeasurable, match="meta\\['geometry'\\]"):
+        ob.center_damage(bare, s)

@@ -172,3 +172,58 @@ def test_fixed_walls_hold_a_hydrostatic_column():
     tr = sph.simulate(s)
     assert observe("hydrostatic_pressure_error", tr, s) < 0.01
     assert observe("spurious_velocity", tr, s) < 0.005
+
+
+@pytest.mark.parametrize("sets", [None, {"effects.eos.p_background": 0.3}, {"geometry.kernel": "wendland_c2"},
+                                  {"geometry.h_factor": 1.0}, {"initial.perturbation": 0.0}])
+def test_judge_dispersion_dt_equals_the_engines_linearisation(sets):
+    """sph_dt_crit from the judges' dispersion relation on the at-rest lattice (no engine code)
+    against 2 / omega_max of the engine's own force routine, linearised by power iteration on
+    finite-difference Jacobian-vector products about its initial state (the former theory):
+    equal to 2e-4 (the engine's state carries the 1e-3 dx perturbation; 5e-8 without it)."""
+    s = _scene("cfl_limit", sets)
+    _, _, x0, v0, accel = sph.build(s)
+    u, lam, eps = np.random.default_rng(0).standard_normal(x0.shape), 0.0, 1e-7 * s.geometry["dx"]
+    for _ in range(300):
+        u /= np.linalg.norm(u)
+        Ju = -(accel(x0 + eps * u, v0) - accel(x0 - eps * u, v0)) / (2 * eps)
+        lam, prev = float(u.ravel() @ Ju.ravel()), lam
+        u = Ju
+        if abs(lam - prev) < 1e-10 * abs(lam):
+            break
+    assert an.sph_dt_crit(s) == pytest.approx(2 / np.sqrt(lam), rel=2e-4)
+
+
+@pytest.mark.parametrize("name", ["cubic_spline", "wendland_c2", "lucy", "poly6", "spiky"])
+def test_judge_kernels_are_normalised_and_equal_the_engines(name):
+    """The judges' restated kernels (validate.analytic.sph_kernels): int W dA = 1 by quadrature
+    (eq. 10.3), and W, dW/dr equal to the engine's (reference.sph.smoothing) to round-off."""
+    from validate.analytic.sph_kernels import kernel
+
+    J, E, h = kernel(name), KERNELS[name], 0.7
+    total = quad(lambda r: 2 * np.pi * r * float(J.w(r, h)), 0, J.support * h, limit=200)[0]
+    assert total == pytest.approx(1.0, abs=1e-10)
+    r = np.linspace(0, 1.2 * J.support * h, 97)[1:]
+    assert np.allclose(J.w(r, h), E.w(r, h, 2), rtol=1e-13, atol=1e-15)
+    assert np.allclose(J.dw(r, h), E.dw(r, h, 2), rtol=1e-13, atol=1e-15)
+
+
+def test_sph_dt_crit_refuses_what_the_dispersion_relation_does_not_cover():
+    from reference.schema import SceneError
+
+    with pytest.raises(SceneError, match="effects.density"):
+        an.sph_dt_crit(_scene("cfl_limit", {"effects.density.model": "continuity"}))
+
+
+def test_kernel_observables_need_the_runs_kernel_in_meta():
+    """No fallback to the scene's kernel or h: without meta['kernel'] the observable is n/a."""
+    from dataclasses import replace
+
+    from validate.observables import Unmeasurable
+    from validate.observables import sph as ob
+
+    s = _scene("kernels")
+    tr = sph.simulate(s)
+    assert ob.partition_of_unity_error(tr, s) < 1e-10
+    with pytest.raises(Unmeasurable, match="'kernel'"):
+        ob.partition_of_unity_error(replace(tr, meta={k: v for k, v in tr.meta.items() if k != "kernel"}), s)
