@@ -5,7 +5,9 @@ same arithmetic as one loop over the Verlet-list pairs and the walls (the measur
 at N = 1e4 numpy spends most of each step in array temporaries and call overhead).
 tests/test_dem.py checks the two agree to round-off, with friction, walls and periodic boxes.
 
-Law codes: normal 0 hooke, 1 hertz; damping 0 none, 1 viscous (eta), 2 restitution (beta).
+Law codes (NORMAL_LAWS, DAMPING_LAWS): a model declares its code in its `kernel` part; a code
+the loop does not compute is refused when the model is built (reference/dem/model.py) and
+raises in the loop, never runs as another law.
 The tangential history lives per Verlet-list pair, hist (P, 3), and per (particle, wall),
 whist (N, W, 3); a pair that stops touching forgets its history (as LAMMPS's fix neigh/history).
 """
@@ -13,6 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+NORMAL_LAWS = {0: "hooke", 1: "hertz"}  # ncode -> the normal law _contact computes
+DAMPING_LAWS = {0: "none", 1: "viscous (eta)", 2: "restitution (beta)"}  # dcode -> dashpot
 
 
 @njit(cache=True, inline="always")
@@ -23,17 +28,21 @@ def _contact(d, n0, n1, n2, vr0, vr1, vr2, wr0, wr1, wr2, meff, Reff, kn, ncode,
     if ncode == 0:
         fel = kn * d
         en = 0.5 * kn * d * d
-    else:
+    elif ncode == 1:
         sq = np.sqrt(Reff) * np.sqrt(d)
         fel = kn * sq * d
         en = 0.4 * fel * d
+    else:
+        raise ValueError("unknown normal-law code (see NORMAL_LAWS)")
     vn = vr0 * n0 + vr1 * n1 + vr2 * n2
     if dcode == 0:
         eta = 0.0
     elif dcode == 1:
         eta = dval
-    else:
+    elif dcode == 2:
         eta = dval * np.sqrt(max(meff * fel / d, 0.0))
+    else:
+        raise ValueError("unknown damping-law code (see DAMPING_LAWS)")
     fn = fel - eta * vn
     fx, fy, fz = fn * n0, fn * n1, fn * n2
     tx = ty = tz = 0.0

@@ -125,6 +125,12 @@ class Model:
         c = part(self.by["contact"], "kernel", why, path)
         d = part(self.by["damping"], "kernel", why, path, self.damp) if self.damp else dict(dcode=0, dval=0.0)
         fr = part(f, "kernel", why, path) if f else dict(kt=1.0, gr=0.0, mu=0.0)
+        from .kernels import DAMPING_LAWS, NORMAL_LAWS
+        for eff, code, laws in (("contact", c["ncode"], NORMAL_LAWS), ("damping", d["dcode"], DAMPING_LAWS)):
+            if code not in laws:
+                raise SceneError(path, f"effects.{eff}.model", f"model {self.by[eff].spec.model!r} declares the "
+                                 f"compiled law code {code!r}, which the contact loop does not compute (codes: "
+                                 + ", ".join(f"{k} {v}" for k, v in laws.items()) + f"); {why}")
         self.kargs = dict(ncode=c["ncode"], dcode=d["dcode"], dval=d["dval"], fric=f is not None,
                           kt=fr["kt"], gr=fr["gr"], mu=fr["mu"])
         self.kn_pair, self.kn_wall = c["kn_pair"], c["kn_wall"]
