@@ -56,11 +56,38 @@ class Term:
 
 METHODS: dict[str, MethodSpec] = {}
 TERMS: dict[tuple[str, str], dict[str, TermSpec]] = {}
+_METHOD_AT: dict[str, str] = {}  # method name -> where it was registered
+
+
+def origin(obj) -> str:
+    """Where a registered function was defined: 'module.qualname (file:line)'."""
+    code = getattr(obj, "__code__", None)
+    at = f" ({code.co_filename}:{code.co_firstlineno})" if code is not None else ""
+    return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}{at}"
+
+
+def caller(depth: int = 2) -> str:
+    """Where the function that calls this was called from: 'module (file:line)'."""
+    import sys
+    f = sys._getframe(depth)
+    return f"{f.f_globals.get('__name__', '?')} ({f.f_code.co_filename}:{f.f_lineno})"
+
+
+def claim(registry: dict, key, value, kind: str, here: str, there=None):
+    """registry[key] = value, or ValueError naming the duplicate and both places when another
+    definition already holds the name (re-importing the same definition is no duplicate)."""
+    if key in registry:
+        there = there if there is not None else origin(registry[key])
+        if there != here:
+            raise ValueError(f"duplicate {kind} {key!r}: registered at {there} and again at {here}")
+    registry[key] = value
 
 
 def method(name: str, title: str, sections: dict, stages: tuple, chapter: str = "") -> MethodSpec:
     spec = MethodSpec(name, title, sections, tuple(stages), chapter)
-    METHODS[name] = spec
+    here = caller()
+    claim(METHODS, name, spec, "method", here, _METHOD_AT.get(name))
+    _METHOD_AT[name] = here
     return spec
 
 
@@ -71,7 +98,9 @@ def term(method: str, effect: str, model: str, *, stage: str, params: dict | Non
     def register(factory):
         spec = TermSpec(method, effect, model, dict(params or {}), factory, stage, tuple(needs),
                         (factory.__doc__ or "").strip())
-        TERMS.setdefault((method, effect), {})[model] = spec
+        models = TERMS.setdefault((method, effect), {})
+        there = origin(models[model].factory) if model in models else None
+        claim(models, model, spec, f"model of {method} effects.{effect}", origin(factory), there)
         return factory
 
     return register

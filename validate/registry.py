@@ -4,9 +4,12 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
+from reference.effects import claim, origin
+
 
 class Registry(dict):
-    """A dict of named functions; `package` is imported module by module on first lookup."""
+    """A dict of named functions; `package` is imported module by module on first lookup. A
+    name registered twice by two definitions is an error naming both (never an overwrite)."""
 
     def __init__(self, kind: str, package: str):
         super().__init__()
@@ -15,8 +18,8 @@ class Registry(dict):
     def register(self, name: str, needs: dict | None = None):
         """Decorator; `needs`: what the function needs of a scene (validate.needs)."""
         def deco(fn):
+            claim(self, name, fn, self.kind, origin(fn))
             fn.needs = needs or {}
-            self[name] = fn
             return fn
         return deco
 

@@ -44,6 +44,7 @@ class _Engines(Registry):
 
 
 ENGINES = _Engines("engine", "validate.adapters")
+_REGISTERED_AT: dict[str, str] = {}  # engine name -> where register() was called
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,11 @@ class Adapter:
 
 
 def register(adapter: Adapter) -> Adapter:
-    ENGINES[adapter.name] = adapter
+    """Add a built-in engine; a second engine of the same name is an error naming both."""
+    from reference.effects import caller, claim
+    here = caller()
+    claim(ENGINES, adapter.name, adapter, "engine", here, _REGISTERED_AT.get(adapter.name))
+    _REGISTERED_AT[adapter.name] = here
     return adapter
 
 
