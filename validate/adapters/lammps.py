@@ -13,24 +13,33 @@ from .lammps_core import available
 
 
 def _translator(scene):
+    """(module, None) of the method's translator, or (None, why) when the method has no
+    translator module or the lammps module itself is missing. Any other import error inside
+    a translator is a bug: it propagates, with its traceback."""
+    name = f"validate.adapters.lammps_{scene.method}"
     try:
-        return importlib.import_module(f"validate.adapters.lammps_{scene.method}")
-    except ModuleNotFoundError:
-        return None
+        return importlib.import_module(name), None
+    except ModuleNotFoundError as e:
+        if e.name == name:
+            return None, f"no LAMMPS translation for method {scene.method!r}"
+        if e.name == "lammps" or (e.name or "").startswith("lammps."):
+            return None, f"the lammps Python module is not installed ({e})"
+        raise
 
 
 def _supports(scene):
     reason = available()
     if reason:
         return reason
-    mod = _translator(scene)
-    if mod is None:
-        return f"no LAMMPS translation for method {scene.method!r}"
-    return mod.supports(scene)
+    mod, why = _translator(scene)
+    return why if mod is None else mod.supports(scene)
 
 
 def _run(scene):
-    traj = _translator(scene).run(scene)
+    mod, why = _translator(scene)
+    if mod is None:
+        raise RuntimeError(why)
+    traj = mod.run(scene)
     traj.meta.setdefault("engine", "lammps")
     return traj
 
