@@ -30,6 +30,8 @@ def simulate(a: dict) -> dict:
     nx, ny = int(a["n"][0]), int(a["n"][1])
     dx, dt, PAD = float(a["dx"]), float(a["dt"]), 1.0
     code, k0, k1, k2 = int(a["code"]), float(a["k"][0]), float(a["k"][1]), float(a["k"][2])
+    if code not in (0, 1, 2):  # taichi_mpm.MATERIALS: an unknown law is refused, never run as another
+        raise ValueError(f"unknown material code {code} (0 linear elastic, 1 neo-Hookean, 2 Tait fluid)")
     gx, gy = float(a["g"][0]), float(a["g"][1])
     wall, sides = int(a["wall"]), [int(s) for s in a["sides"]]  # left, right, bottom, top
     Lx, Ly = float(a["size"][0]), float(a["size"][1])
@@ -56,7 +58,7 @@ def simulate(a: dict) -> dict:
             s = k0 * e.trace() * I + 2.0 * k1 * e
         elif ti.static(code == 1):
             s = (k1 * (Fp @ Fp.transpose() - I) + k0 * ti.log(J) * I) / J
-        else:
+        elif ti.static(code == 2):
             s = -k0 * (J ** (-k1) - 1.0) * I + k2 * (Cp + Cp.transpose())
         return s
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from reference.trajectory import Trajectory
 from ..cache import dist_version
-from . import Adapter, register
+from . import Adapter, effects_outside, register
 from .child import run_isolated
 
 
@@ -32,10 +32,18 @@ def available() -> str | None:
     return None
 
 
+# The material laws the Taichi kernel computes (taichi_mls.simulate's `cauchy`), by its code
+# there, and every effect model the peer translates: anything else is n/a, never a Tait fluid.
+MATERIALS = {"linear_elastic": 0, "neo_hookean": 1, "fluid": 2}
+TRANSLATED = {"material": set(MATERIALS), "gravity": {"uniform"}, "walls": {"sticky", "slip", "separable"}}
+
+
 def _supports(scene):
-    reason = available()
-    if reason:
-        return reason
+    return scene_outside(scene) or available()
+
+
+def scene_outside(scene) -> str | None:
+    """The reason the Taichi peer cannot express the scene, or None (pure: Taichi not imported)."""
     if scene.method != "mpm":
         return f"the Taichi peer runs MPM scenes only, not {scene.method!r}"
     g, tm = scene.geometry, scene.time
@@ -44,10 +52,9 @@ def _supports(scene):
     if tm["transfer"] != "mls" or g["shape"] != "quadratic":
         return (f"the Taichi peer is the published MLS-MPM algorithm (mpm88: quadratic B-splines, MLS "
                 f"transfer); the scene uses {tm['transfer']} with {g['shape']} shape functions")
-    extra = set(scene.effects) - {"material", "gravity", "walls"}
-    if extra:
-        return f"no Taichi MLS-MPM translation of effects {sorted(extra)}"
-    return None
+    if "material" not in scene.effects:
+        return "the Taichi peer needs [effects.material]"
+    return effects_outside(scene, "the Taichi MLS-MPM peer", TRANSLATED)
 
 
 def threads() -> int:
@@ -63,7 +70,7 @@ def _inputs(scene, steps=None, per=None):
     walls = scene.effects.get("walls")
     sides = [int(walls is not None and s in walls.params["sides"]) for s in ("left", "right", "bottom", "top")]
     return dict(x=S.x, v=S.v, m=S.m, V0=S.V0, F=S.F, n=list(S.grid.n), dx=S.grid.dx, dt=dt,
-                size=list(S.grid.size), code=S.mat.code, k=list(S.mat.consts),
+                size=list(S.grid.size), code=MATERIALS[scene.effects["material"].model], k=list(S.mat.consts),
                 g=list(S.g) if S.g is not None else [0.0, 0.0],
                 wall={"sticky": 0, "slip": 1, "separable": 2}[walls.model] if walls else 0, sides=sides,
                 layer=int(walls is not None and walls.model != "sticky"),
@@ -79,7 +86,7 @@ def energy(scene, m, V0, xs, vs, Fs, Cs, g) -> np.ndarray:
     if mat.model == "fluid":
         B, gam = p["rho"] * p["c0"] ** 2 / p["gamma"], p["gamma"]
         psi = B * (J - 1 - np.log(J)) if gam == 1 else B * ((J ** (1 - gam) - 1) / (gam - 1) + J - 1)
-    else:
+    elif mat.model in ("linear_elastic", "neo_hookean"):
         E, nu = p["E"], p["nu"]
         lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
         if mat.model == "linear_elastic" and p["plane"] == "stress":
@@ -90,6 +97,9 @@ def energy(scene, m, V0, xs, vs, Fs, Cs, g) -> np.ndarray:
         else:
             lnJ = np.log(J)
             psi = 0.5 * mu * ((Fs * Fs).sum((-2, -1)) - 2) - mu * lnJ + 0.5 * lam * lnJ ** 2
+    else:
+        raise ValueError(f"no strain energy of material {mat.model!r} in the Taichi peer (translated: "
+                         f"{', '.join(MATERIALS)})")
     se = (V0[None] * psi).sum(1)
     pe = -(m[None, :, None] * xs * np.asarray(g)).sum((1, 2))
     return ke, se, pe
