@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import artifact
+from . import artifact, left_out, peer_run
 from ..runner import trajectory
 from ..results import atomic_write
 
@@ -25,8 +25,7 @@ def dem_artifacts(scene, out: Path, quick: bool = False):
         return body_artifacts(scene, traj, out, quick)
     items = []
     if traj.x.shape[1] <= 2 and ("wall" in scene.effects or traj.x.shape[1] == 2):
-        items.append(("Contact force and overlap against time (reference and LAMMPS)",
-                      _impact_figure(scene, traj, out / "impact_history.png")))
+        items.append(_impact_figure(scene, traj, out / "impact_history.png"))
     else:
         vtu = out / "final_state.vtu"
         write_vtu(traj, vtu)
@@ -43,17 +42,15 @@ def dem_artifacts(scene, out: Path, quick: bool = False):
 
 
 def _impact_figure(scene, traj, path):
+    """(title, path) of the force and overlap history, reference and LAMMPS (or why not LAMMPS)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from ..observables.dem import overlap_series
     runs = [("reference", traj)]
-    try:
-        from ..adapters import get
-        if get("lammps").supports(scene) is None:
-            runs.append(("LAMMPS", trajectory(scene, "lammps")))
-    except Exception:
-        pass
+    lam, why = peer_run(scene, "lammps")
+    if lam is not None:
+        runs.append(("LAMMPS", lam))
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     for (label, tr), style in zip(runs, ("-", "--")):
         d, n = overlap_series(tr, scene)
@@ -63,7 +60,8 @@ def _impact_figure(scene, traj, path):
     a1.set_ylabel("normal contact force, N\n(< 0: dashpot pulls)")
     a2.set_ylabel("overlap, um")
     a2.set_xlabel("t, ms")
-    a1.legend()
+    why_text = left_out(a1, scene, "LAMMPS", why) if lam is None else ""
+    a1.legend(fontsize=8)
     a1.set_title(scene.title, fontsize=9)
     fig.tight_layout()
     import io
@@ -71,7 +69,8 @@ def _impact_figure(scene, traj, path):
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
     atomic_write(path, buf.getvalue())
-    return path
+    peers = "reference and LAMMPS" if lam is not None else f"reference; LAMMPS left out: {why_text}"
+    return f"Contact force and overlap against time ({peers})", path
 
 
 def write_vtu(traj, path):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import left_out
 from ..results import atomic_write
 
 LAWS = ("drop_rigid", "drop_elastic", "drop_viscous", "drop_fluid")
@@ -27,9 +28,7 @@ def body_artifacts(scene, traj, out: Path, quick: bool = False) -> list:
     items.append(("Picture sequence" + _render(traj, frames, png, [f"t = {traj.t[k] * 1e3:.2f} ms" for k in frames]),
                   png))
     items.append(("Energy budget against time", budget_figure(traj, scene, out / "energy_budget.png")))
-    lam = lammps_input(scene)
-    if lam:
-        items.append(lam)
+    items.append(lammps_input(scene, out))
     if "cohesion" in scene.effects:
         items.append(("Wetted radius against time, with sqrt(2 R V t) and sqrt(3 R V t)",
                       spreading_figure(traj, scene, out / "spreading.png")))
@@ -176,17 +175,22 @@ def spreading_figure(traj, scene, path):
     return _save(fig, path)
 
 
-def lammps_input(scene):
-    """(title, path) of the LAMMPS input this scene translates to (written, not run), or None."""
+def lammps_input(scene, out: Path):
+    """(title, path) of the LAMMPS input this scene translates to (written, not run); where
+    there is none, a note file saying why (LAMMPS n/a on the scene, or the error writing it)."""
     from ..adapters import get
     try:
-        if get("lammps").supports(scene):
-            return None
-        from ..adapters.lammps_dem import write_input
-        return ("LAMMPS input (rerun with lmp -in <file> in its folder; the data file beside it)",
-                write_input(scene)[0])
-    except Exception:
-        return None
+        why = get("lammps").supports(scene)
+        if not why:
+            from ..adapters.lammps_dem import write_input
+            return ("LAMMPS input (rerun with lmp -in <file> in its folder; the data file beside it)",
+                    write_input(scene)[0])
+    except Exception as e:  # noqa: BLE001 - the input is an aside of the page: its failure is noted
+        why = e
+    text = left_out(None, scene, "the LAMMPS input", why)
+    note = out / "lammps_input.txt"
+    atomic_write(note, f"No LAMMPS input for {scene.id}: {text}\n")
+    return f"LAMMPS input: none ({text})", note
 
 
 def four_laws(quick: bool, out: Path) -> list:

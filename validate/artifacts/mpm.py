@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from reference import mpm  # noqa: F401, E402 - the artifact's cache key follows its imports
-from . import artifact  # noqa: E402
+from . import artifact, left_out, peer_run  # noqa: E402
 from ..runner import trajectory  # noqa: E402
 from ..analytic import SOLUTIONS  # noqa: E402
 from ..analytic import sph as an_sph  # noqa: E402
@@ -148,13 +148,11 @@ def _dam_break(scene, out, quick):
     keep = Te <= T[-1] * 1.05
     ax.plot(Te[keep], Ze[keep], "ks", label="Martin & Moyce 1952 (a = 2.25 in)")
     ax.plot(T, Z, "-", label=f"MPM reference, MLS ({tr.meta['n_particles']} points)")
-    try:
-        from .. import adapters
-        if adapters.get("taichi").supports(scene) is None:
-            t2 = trajectory(scene, "taichi")
-            ax.plot(*obs.front(t2, scene), "--", label="MPM, Taichi MLS")
-    except Exception as e:  # a failing peer is noted on the figure, never fatal
-        ax.plot([], [], " ", label=f"taichi: error {type(e).__name__}")
+    t2, why = peer_run(scene, "taichi")
+    if t2 is not None:
+        ax.plot(*obs.front(t2, scene), "--", label="MPM, Taichi MLS")
+    else:
+        left_out(ax, scene, "Taichi MLS", why)
     try:
         from reference import sph  # noqa: F401, E402 - the artifact's cache key follows its imports
         from validate import cases
@@ -162,8 +160,8 @@ def _dam_break(scene, out, quick):
         s2 = cases.load("sph.dam_break", quick=quick)
         t3 = trajectory(s2)
         ax.plot(*sph_obs.front(t3, s2), "-.", label=f"SPH reference ({t3.meta['n_fluid']} particles)")
-    except Exception as e:
-        ax.plot([], [], " ", label=f"SPH: error {type(e).__name__}")
+    except Exception as e:  # noqa: BLE001 - a failing companion run is noted on the figure
+        left_out(ax, scene, "SPH reference", e)
     ax.set_xlabel("T = t sqrt(2 g / a)"), ax.set_ylabel("Z = x_front / a"), ax.legend(fontsize=7)
     ax.set_title("dam-break surge front: MPM and SPH", fontsize=9)
     items.append(("surge front: MPM and SPH against Martin & Moyce 1952", save_png(fig, out / "front.png")))
