@@ -33,6 +33,8 @@ CASE = {
     "description": Field("str", "", "what the case shows and why"),
     "engines": Field("strs", ["reference"], "engines that run this case"),
     "id": Field("str", "", "case id; default <method>.<file stem>"),
+    "figures": Field("strs", None, "the case page's figures, by the names validate/artifacts/<method>.py "
+                     "registers (@figure); default the method's default figure"),
 }
 EXPECT = {
     "quantity": Field("str", doc="observable name"),
@@ -115,6 +117,7 @@ class Scene:
     stability: tuple
     quick: Mapping
     raw: Mapping
+    figures: tuple | None = None  # [case] figures: the named figures of the case page, None: the default
 
     def override(self, sets: Mapping[str, Any], origin: str = "set") -> "Scene":
         """A new scene with dotted overrides applied to the raw file, re-validated."""
@@ -267,7 +270,8 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
                  analytic=_freeze(check_table(raw.get("analytic"), ANALYTIC, path, "analytic")),
                  expect=_freeze(list(expect)), convergence=_freeze(list(conv)),
                  workprecision=_freeze(wp) if wp else None, stability=_freeze(list(stab)),
-                 quick=_freeze(quick), raw=_freeze(raw))
+                 quick=_freeze(quick), raw=_freeze(raw),
+                 figures=None if case["figures"] is None else tuple(case["figures"]))
 
 
 def _tables(raw, name, path) -> list:

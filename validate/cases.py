@@ -38,7 +38,7 @@ def load(ref: str, sets=None, quick: bool = False):
 
 
 def check_names(scene):
-    """Names the schema cannot know: observables, references, engines."""
+    """Names the schema cannot know: observables, references, engines, figures."""
     path, obs = scene.path, names_for(scene.method)
     ENGINES.load(), SOLUTIONS.load(), VALUES.load()
 
@@ -48,6 +48,8 @@ def check_names(scene):
 
     for i, e in enumerate(scene.engines):
         need(e, ENGINES, f"case.engines[{i}]")
+    from .artifacts import check_figures
+    check_figures(scene)
     if scene.analytic["solution"] is not None:
         need(scene.analytic["solution"], SOLUTIONS, "analytic.solution")
         check_needs(scene, SOLUTIONS[scene.analytic["solution"]].needs, scene.analytic["solution"],

@@ -17,9 +17,13 @@ import numpy as np
 from reference import lattice_gas as lg
 from ..analytic import lattice_gas as an
 from ..observables import lattice_gas as ob
-from . import artifact
+from . import artifact, declared, figure
 from ..runner import trajectory
-from ..report.figures import save_png as _save
+
+
+def _save(fig, path):
+    from ..report.figures import save_png
+    return save_png(fig, path)
 
 
 def _plt():
@@ -198,16 +202,45 @@ def _sound_figure(scene, out):
     return [("Sound: the density mode against c_s = 1/sqrt(2)", _save(fig, out / "sound-mode.png"))]
 
 
+@figure("lattice_gas", "poiseuille_profile")
+def poiseuille_profile(scene, out, quick):
+    return _channel_profile(scene, Path(out), "poiseuille")
+
+
+@figure("lattice_gas", "couette_profile")
+def couette_profile(scene, out, quick):
+    return _channel_profile(scene, Path(out), "couette")
+
+
+@figure("lattice_gas", "viscosity_vs_density")
+def viscosity_vs_density(scene, out, quick):
+    return _density_sweep(scene, Path(out), quick)
+
+
+@figure("lattice_gas", "isotropy")
+def isotropy_figure(scene, out, quick):
+    return _isotropy_figure(Path(out), quick)
+
+
+@figure("lattice_gas", "sound_mode")
+def sound_mode(scene, out, quick):
+    return _sound_figure(scene, Path(out))
+
+
+def occupation(scene, out, quick):
+    """The default figure: the particles per site at the end of the run (first ensemble member)."""
+    plt = _plt()
+    traj = trajectory(scene)
+    cells = np.asarray(traj.fields["cells"][0])
+    n = np.unpackbits(cells.view(np.uint8)[..., None], axis=-1).reshape(*cells.shape, -1).sum(-1)
+    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    im = ax.imshow(np.where(traj.fields["solid"], np.nan, n), origin="lower", cmap="viridis")
+    fig.colorbar(im, ax=ax, label="particles per site")
+    ax.set(xlabel="x (sites)", ylabel="y (rows)", title=f"{scene.id}: occupation at t = {traj.t[-1]:g}")
+    return [(f"Default figure (the case names none in [case] figures): the particles per site at "
+             f"t = {traj.t[-1]:g} steps", _save(fig, Path(out) / "occupation.png"))]
+
+
 @artifact("lattice_gas")
 def lattice_gas_artifacts(scene, out: Path, quick: bool = False):
-    out = Path(out)
-    name = scene.id.split(".", 1)[1]
-    if name.startswith("poiseuille"):
-        return _channel_profile(scene, out, "poiseuille") + _density_sweep(scene, out, quick)
-    if name.startswith("couette"):
-        return _channel_profile(scene, out, "couette")
-    if name.startswith("shear"):
-        return _isotropy_figure(out, quick)
-    if name.startswith("sound"):
-        return _sound_figure(scene, out)
-    return []
+    return declared(scene, Path(out), quick, occupation)

@@ -3,24 +3,30 @@ wall slip against its closed form (poiseuille), the linear Couette profile, the 
 centre-lines against Ghia et al. 1982, the stability map against the von Neumann limit."""
 from __future__ import annotations
 
+import numpy as np
 
-import matplotlib
+from reference import lbm
+from ..analytic import SOLUTIONS, VALUES
+from ..analytic.lbm import ghia
+from ..observables.lbm import centre_lines
+from . import artifact, declared, figure
+from ..runner import trajectory
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
-from reference import lbm  # noqa: E402
-from ..analytic import SOLUTIONS, VALUES  # noqa: E402
-from ..analytic.lbm import ghia  # noqa: E402
-from ..observables.lbm import centre_lines  # noqa: E402
-from . import artifact  # noqa: E402
-from ..runner import trajectory  # noqa: E402
-from ..report.figures import save_png as _save
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(fig, path):
+    from ..report.figures import save_png
+    return save_png(fig, path)
 
 
 def _profiles(scene, out, runs, title):
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax, ax2) = _plt().subplots(1, 2, figsize=(11, 4.2))
     for label, sets in runs:
         s = scene.override(sets)
         traj = trajectory(s)
@@ -45,7 +51,7 @@ def _slip_vs_tau(scene, out, quick):
         meas.append(((traj.fields["u"][-1, 0].mean(0) - ref).mean() / np.abs(ref).max()))
     tt = np.linspace(0.51, 1.55, 200)
     theory = [VALUES.get_fn("poiseuille_slip")(scene.override({"effects.collision.tau": float(t)})) for t in tt]
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = _plt().subplots(figsize=(6.4, 4.2))
     ax.plot(tt, theory, "k-", label="(16 Lambda - 3)/(3 H^2), Lambda = (tau - 1/2)^2")
     ax.plot(taus, meas, "o", label="BGK, measured")
     ax.axvline(0.5 + np.sqrt(3) / 4, color="C2", lw=0.8, ls="--", label="tau = 1/2 + sqrt(3)/4")
@@ -59,7 +65,7 @@ def _cavity(scene, out):
     traj = trajectory(scene)
     lat = lbm.Lattice(scene)
     y, ux, x, uy = centre_lines(traj, lat)
-    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (a, b) = _plt().subplots(1, 2, figsize=(11, 4.2))
     gy, gu = ghia("u")
     gx, gv = ghia("v")
     a.plot(ux / lat.u_top, y, "-", label=f"LBM {lat.nx}^2")
@@ -79,7 +85,7 @@ def _stability_map(scene, out, quick):
     lat = lbm.Lattice(scene)
     tt = np.linspace(0.502, 1.2, 30)
     theory = [velocity_limit(1 / t, 1 / t, lat.nx, lat.ny, rtol=1e-3) for t in tt]  # 1e-3: a drawn line
-    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    fig, ax = _plt().subplots(figsize=(6.4, 4.4))
     ax.plot(tt, theory, "k-", label="von Neumann limit (same grid)")
     taus = [0.51, 0.6, 0.8, 1.0] if quick else [0.505, 0.51, 0.55, 0.6, 0.7, 0.8, 1.0, 1.2]
     for tau in taus:
@@ -109,7 +115,7 @@ def _pressure_channel(scene, out):
     x = np.arange(lat.nx) / (lat.nx - 1)
     q = (rho * u).sum(1)
     rho_in, rho_out = lat.pressure
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, (a, b, c) = _plt().subplots(1, 3, figsize=(15, 4.2))
     a.plot(mid / ref.max(), y, "o", ms=3, label=f"LBM, x = L/2, H = {lat.ny}")
     a.plot(ref / ref.max(), y, "k-", lw=1, label="plane Poiseuille")
     a.plot((mid - ref) / ref.max() * 100, y, "C3.-", label="100 (u - u_ref) / u_max")
@@ -123,21 +129,51 @@ def _pressure_channel(scene, out):
     return _save(fig, out / "pressure_channel.png")
 
 
+@figure("lbm", "poiseuille_profiles")
+def poiseuille_profiles(scene, out, quick):
+    runs = [("BGK tau = 0.6", {"effects.collision.tau": 0.6}), ("BGK tau = 1", {}),
+            ("BGK tau = 1.5", {"effects.collision.tau": 1.5}),
+            ("TRT tau = 1.5, Lambda = 3/16", {"effects.collision.model": "trt", "effects.collision.tau": 1.5})]
+    return [("Poiseuille profiles against the parabola", _profiles(scene, out, runs, "Poiseuille, H = 16"))]
+
+
+@figure("lbm", "wall_slip")
+def wall_slip(scene, out, quick):
+    return [("BGK wall slip against its closed form", _slip_vs_tau(scene, out, True))]
+
+
+@figure("lbm", "couette_profile")
+def couette_profile(scene, out, quick):
+    return [("Couette profile", _profiles(scene, out, [("BGK tau = 0.8", {})], "Couette, H = 16"))]
+
+
+@figure("lbm", "pressure_channel")
+def pressure_channel(scene, out, quick):
+    return [("Pressure-driven channel: profile, flux and density along x", _pressure_channel(scene, out))]
+
+
+@figure("lbm", "cavity_centrelines")
+def cavity_centrelines(scene, out, quick):
+    return [("Cavity centre-lines against Ghia et al. 1982", _cavity(scene, out))]
+
+
+@figure("lbm", "stability_map")
+def stability_map(scene, out, quick):
+    return [("Stability map against the von Neumann limit", _stability_map(scene, out, True))]
+
+
+def speed_field(scene, out, quick):
+    """The default figure: the speed |u| of the case's run at its last sample."""
+    traj = trajectory(scene)
+    u = traj.fields["u"][-1]
+    fig, ax = _plt().subplots(figsize=(6.4, 4.6))
+    im = ax.imshow(np.hypot(u[0], u[1]).T, origin="lower", cmap="viridis")
+    fig.colorbar(im, ax=ax, label="|u|, lattice units")
+    ax.set(xlabel="x, cells", ylabel="y, cells", title=f"{scene.id}: |u| at t = {traj.t[-1]:g}")
+    return [(f"Default figure (the case names none in [case] figures): the speed |u| of its run at "
+             f"t = {traj.t[-1]:g}", _save(fig, out / "speed.png"))]
+
+
 @artifact("lbm")
 def lbm_artifacts(scene, out, quick: bool = False):
-    name = scene.id.split(".", 1)[1]
-    if name == "poiseuille":
-        runs = [("BGK tau = 0.6", {"effects.collision.tau": 0.6}), ("BGK tau = 1", {}),
-                ("BGK tau = 1.5", {"effects.collision.tau": 1.5}),
-                ("TRT tau = 1.5, Lambda = 3/16", {"effects.collision.model": "trt", "effects.collision.tau": 1.5})]
-        return [("Poiseuille profiles against the parabola", _profiles(scene, out, runs, "Poiseuille, H = 16")),
-                ("BGK wall slip against its closed form", _slip_vs_tau(scene, out, True))]
-    if name == "couette":
-        return [("Couette profile", _profiles(scene, out, [("BGK tau = 0.8", {})], "Couette, H = 16"))]
-    if name == "poiseuille_pressure":
-        return [("Pressure-driven channel: profile, flux and density along x", _pressure_channel(scene, out))]
-    if name == "cavity":
-        return [("Cavity centre-lines against Ghia et al. 1982", _cavity(scene, out))]
-    if name == "stability":
-        return [("Stability map against the von Neumann limit", _stability_map(scene, out, True))]
-    return []
+    return declared(scene, out, quick, speed_field)
