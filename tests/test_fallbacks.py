@@ -139,8 +139,8 @@ def test_taichi_refuses_a_material_it_does_not_translate(odd_material):
     assert taichi_mpm.ADAPTER.supports(odd_material) == why  # the reason, with or without Taichi
     assert taichi_mpm.scene_outside(cases.load("mpm.cross_engine")) is None
     with pytest.raises(ValueError, match="mooney_rivlin"):
-        z = np.zeros((1, 1, 2))
-        taichi_mpm.energy(odd_material, np.ones(1), np.ones(1), z, z, np.tile(np.eye(2), (1, 1, 1, 1)), None, [0, 0])
+        z, F = np.zeros((1, 1, 2)), np.eye(2)[None, None]
+        taichi_mpm.energy(odd_material, np.ones(1), np.ones(1), z, z, F, None, [0, 0])
 
 
 def test_taichi_material_codes_are_the_reference_laws():
@@ -202,7 +202,8 @@ def test_declared_figures_run_in_order(tmp_path):
         FIGURES["lbm"].update(orig)
 
 
-@pytest.mark.parametrize("cid,png", [("lbm.taylor_green", "speed.png"), ("lattice_gas.conservation", "occupation.png")])
+@pytest.mark.parametrize("cid,png", [("lbm.taylor_green", "speed.png"),
+                                     ("lattice_gas.conservation", "occupation.png")])
 def test_a_case_naming_no_figures_gets_the_default_that_says_what_it_shows(tmp_path, cid, png):
     from validate.artifacts import ARTIFACTS
     s = cases.load(cid, quick=True)
@@ -275,7 +276,7 @@ def test_a_broken_import_inside_a_translator_surfaces(translators):
         lammps._translator(scene)
     assert e.value.name == "not_a_module_of_partival_xyz"
     frames = traceback.extract_tb(e.tb)
-    assert any(f.filename.endswith("lammps_probebroken.py") for f in frames), "the traceback reaches the translator"
+    assert any(f.filename.endswith("lammps_probebroken.py") for f in frames), "the traceback shows the translator"
 
 
 def test_no_translator_or_no_lammps_module_is_na(translators):

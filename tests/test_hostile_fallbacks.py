@@ -8,7 +8,8 @@ from test_bad_inputs import cli
 
 # (arguments, the key the message must name, a word it must contain)
 REFUSED = [
-    (["run", "lbm.couette", "--set", 'case.figures=["couette_profile", "nope"]'], "case.figures[1]", "unknown figure 'nope'"),
+    (["run", "lbm.couette", "--set", 'case.figures=["couette_profile", "nope"]'], "case.figures[1]",
+     "unknown figure 'nope'"),
     (["run", "lattice_gas.sound_fhp1", "--set", 'case.figures=["profiles"]'], "case.figures[0]", "sound_mode"),
     (["run", "dem.hooke_wall", "--set", 'case.figures=["impact"]'], "case.figures[0]", "no named figures"),
     (["run", "lbm.couette", "--set", "case.figures=[]"], "case.figures", "list of strings"),
