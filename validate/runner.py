@@ -12,7 +12,7 @@ from reference.schema import SceneError
 from reference.trajectory import Diverged
 from . import adapters
 from .adapters.child import EngineError
-from .adapters.reference import preflight, resources
+from .adapters.reference import audit, preflight, resources
 from .analytic import VALUES
 from .checks import evaluate
 from .execute import rebuild
@@ -43,9 +43,11 @@ def vet_all(scenes, unsafe: bool = False):
 
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):
     """vet() the scene, then the engine -> Trajectory (notes: the pre-flight warnings first).
-    fresh: always run the engine (a timed run), never a kept trajectory."""
+    fresh: always run the engine (a timed run), never a kept trajectory. Every engine's
+    trajectory passes the method's audit (Diverged: e.g. a DEM run that gained energy)."""
     notes = vet(scene, unsafe)
     traj = adapters.get(engine).run(scene) if fresh else trajectory(scene, engine)
+    audit(scene, traj)
     traj.meta.setdefault("notes", [])
     traj.meta["notes"] = notes + list(traj.meta["notes"])
     return traj

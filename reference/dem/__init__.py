@@ -67,6 +67,9 @@ METHOD = fx.method(
             "sample_every": Field("int", 1, "steps between samples", low=0),
             "skin": nonnegative("Verlet-list skin / max radius", 0.3),
             "blowup": Field("float", 1e6, "divergence when E exceeds blowup * max(E0, scale)", low=1.0),
+            "energy_gain": Field("float", 4.0, "divergence when E - E0 exceeds energy_gain * max(|E0|, "
+                                 "scale): a passive contact system cannot gain energy, 4 = (w h)^2 at the "
+                                 "stability limit (reference/dem/limits.py energy_bound)", low=0.0),
             "kernel": Field("str", "numba", "contact loop: numba (compiled, reference/dem/kernels.py) "
                             "or numpy (the array statement of the laws); equal to round-off",
                             ("numba", "numpy")),
@@ -79,7 +82,7 @@ METHOD = fx.method(
 from .system import System, particles  # noqa: E402
 from .model import Model, built_terms, part  # noqa: E402
 from .stepping import run  # noqa: E402
-from .limits import approach_speed, contact_stiffness, preflight, resources  # noqa: E402
+from .limits import approach_speed, audit, contact_stiffness, preflight, resources  # noqa: E402
 
 
 def simulate(scene) -> Trajectory:
@@ -93,7 +96,7 @@ def simulate(scene) -> Trajectory:
     n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
     setup = time.perf_counter() - t0
     t, x, v, w, f, e, budget, run_s = run(model, tm["dt"], n_steps, tm["integrator"], tm["sample_every"],
-                                          tm["blowup"])
+                                          tm["blowup"], tm["energy_gain"])
     fields = {"f": f, "radius": model.sys.R, "mass": model.sys.m, "body": model.sys.body}
     fields.update({f"energy_{k}": b for k, b in budget.items()})
     if model.rotation or model.rigid is not None:

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..integrators import EQUATION, STABLE_H_OMEGA, n_samples
 from ..preflight import Limit, Resources, steps_of
+from ..trajectory import Diverged
 from .model import built_terms, part
 from .system import System
 
@@ -176,3 +177,42 @@ def resources(scene) -> Resources:
     keys = (key,) + time_keys if n / 1e4 >= per / (12 * 100 + 360) else time_keys + (key,)
     return Resources(bytes_, steps, keys, f"{samples:.3g} samples of {n:.3g} spheres",
                      step_keys=("time.dt", "time.t_end"))
+
+
+def energy_bound(e0: float, scale: float, gain: float) -> float:
+    """The most energy a passive DEM run may hold, J: E0 + gain max(|E0|, scale).
+
+    A contact system with walls at rest cannot gain energy (gravity is in E; dashpots and DPD
+    only take it), so any gain is the time step's error. gain = 4 (time.energy_gain) is (w h)^2
+    at the stability limit h w = 2: the spring energy k (v h)^2 / 2 of a contact entered |v| h
+    deep between two steps, over the approach's kinetic energy m* v^2 / 2. The suite's coarsest
+    case (dem.hertz_fast, a 2-step impact at 0.95 of the limit) gains 2.37 E0; a run that gains
+    more (linear contacts at 0.8-0.99 of the limit gain 3.5-14 E0, a 10^4 m/s Hertz impact 8 E0)
+    is no result but a divergence.
+    """
+    return e0 + gain * max(abs(e0), scale)
+
+
+def gained(step: int, time: float, e: float, e0: float, bound: float, gain: float) -> Diverged:
+    """The divergence of a passive run whose energy e passed energy_bound (J)."""
+    return Diverged(step, time, f"energy grew from {e0:.4g} J to {e:.4g} J, past the passive bound "
+                    f"{bound:.4g} J (E0 + {gain:g} max(|E0|, scale), time.energy_gain): a contact "
+                    "system without driven walls cannot gain energy: the time step does not resolve the "
+                    "contacts")
+
+
+def audit(scene, traj) -> None:
+    """Any engine's DEM trajectory against the passive bound (energy_bound, at the samples): raises
+    Diverged at the first sample whose total energy passes E0 + gain max(|E0|, kinetic E0). The
+    energy an engine reports may lack the contact energy (LAMMPS): that only lowers it."""
+    if traj.energy is None or len(traj.energy) < 2:
+        return
+    e, dt = np.asarray(traj.energy, float), float(traj.meta.get("dt") or scene.time["dt"])
+    m = traj.fields.get("mass")
+    k0 = 0.0 if m is None or traj.v is None else 0.5 * float(np.sum(np.asarray(m) * np.sum(traj.v[0] ** 2, 1)))
+    gain = scene.time["energy_gain"]
+    bound = energy_bound(float(e[0]), k0, gain)
+    bad = np.nonzero(~(e <= bound))[0]  # a NaN energy is a divergence too
+    if bad.size:
+        k = int(bad[0])
+        raise gained(int(round(traj.t[k] / dt)), float(traj.t[k]), float(e[k]), float(e[0]), bound, gain)

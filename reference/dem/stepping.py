@@ -16,6 +16,7 @@ import numpy as np
 from ..integrators import Carry, energy_guard, sample_steps, start
 from ..integrators import run as run_steps
 from ..schema import SceneError
+from .limits import energy_bound, gained
 
 
 class Particles:
@@ -63,12 +64,12 @@ class Rigid:
         return self.clump.kinetic(c.v)
 
 
-def run(model, h, n_steps, integrator, sample_every=1, blowup=1e6, check_every=16):
+def run(model, h, n_steps, integrator, sample_every=1, blowup=1e6, gain=4.0, check_every=16):
     """Step the model with the foundation's loop (reference.integrators.run).
 
     Returns (t (S,), x (S,N,3), v (S,N,3), w (S,N,3), f (S,N,3) contact forces, energy (S,),
-    budget {name: (S,)} in J, run seconds). Raises Diverged on non-finite state or energy above
-    blowup * max(E0, scale).
+    budget {name: (S,)} in J, run seconds). Raises Diverged on non-finite state, energy above
+    blowup * max(E0, scale) or above the passive bound E0 + gain max(|E0|, scale) (limits.energy_bound).
     """
     s = model.sys
     drive = (Rigid if model.rigid is not None else Particles)(model, integrator)
@@ -88,6 +89,7 @@ def run(model, h, n_steps, integrator, sample_every=1, blowup=1e6, check_every=1
         return drive.kinetic(c) + model.elastic + model.gravitational(drive.atoms(c)[0])
 
     def sample(k, n, c):
+        done[0] = k + 1
         xs[k], vs[k], ws[k] = drive.atoms(c)
         fs[k], es[k] = model.fcontact, energy(c)
         parts = dict(model.stored, kinetic=drive.kinetic(c), dissipated=model.dissipated,
@@ -95,8 +97,19 @@ def run(model, h, n_steps, integrator, sample_every=1, blowup=1e6, check_every=1
         for name in names:
             budget[name][k] = parts[name]
 
+    done = [0]
     sample(0, 0, c)
-    guard = energy_guard(lambda x, v: energy(Carry(x, v, None)), es[0], blowup, h, _energy_scale(model))
+    total = lambda x, v: energy(Carry(x, v, None))  # noqa: E731
+    scale = _energy_scale(model)
+    blown, bound = energy_guard(total, es[0], blowup, h, scale), energy_bound(es[0], scale, gain)
+
+    def guard(n, c):
+        blown(n, c)
+        e = float(total(c.x, c.v))
+        if e > bound:  # named at the first sample past the bound, when one is
+            over = np.nonzero(es[:done[0]] > bound)[0]
+            m, e = (int(idx[over[0]]), float(es[over[0]])) if over.size else (n, e)
+            raise gained(m, m * h, e, es[0], bound, gain)
     run_steps(c, drive.accel, h, n_steps, drive.step, sample=sample, every=sample_every, guard=guard,
               check_every=check_every)
     return idx.astype(float) * h, xs, vs, ws, fs, es, budget, time.perf_counter() - t0

@@ -86,6 +86,10 @@ class Lattice:
         if abs(ny - round(ny)) > 1e-9 or round(ny) < 2:
             raise SceneError(scene.path, "geometry.dx", f"1/dx = {ny:g} must be an integer >= 2")
         self.ny = int(round(ny))
+        vel = scene.initial["velocity"]
+        if len(vel) != 2:
+            raise SceneError(scene.path, "initial.velocity", f"expected 2 numbers (ux, uy) on the "
+                             f"2D lattice D2Q9, got {len(vel)}: {list(vel)}")
         self.nx = int(round(g["aspect"] * self.ny)) + 1 if g["aspect"] > 0 else (g["nx"] or self.ny)
         if "collision" not in scene.effects:
             raise SceneError(scene.path, "effects.collision", "the LBM needs a collision model",

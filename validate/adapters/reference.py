@@ -27,6 +27,14 @@ def preflight(scene):
     return fn(scene) if fn else []
 
 
+def audit(scene, traj) -> None:
+    """The method's check of any engine's trajectory (reference.<method>.audit: raises Diverged
+    where the run left the physically bounded regime); nothing for a method without one."""
+    fn = getattr(_module(scene), "audit", None)
+    if fn:
+        fn(scene, traj)
+
+
 def resources(scene):
     """The method's resource estimate (reference.preflight.Resources), None when it has none."""
     fn = getattr(_module(scene), "resources", None)
