@@ -195,7 +195,7 @@ def _human_run(r):
 
 
 def cmd_run(args) -> int:
-    from .runner import case_plan
+    from .runner import case_plan, refusals
 
     engines, store = _engines(args.engine), _store(args)
     rows, work = [], []
@@ -207,6 +207,13 @@ def cmd_run(args) -> int:
                              notes=[], error=str(e), bad_input=True))
             continue
         work += [(scene, engine) for engine in engines or scene.engines]
+    refused = refusals(work, args.unsafe)  # every file and run vetted before any runs
+    if refused:
+        _emit(refused, args.json, _human_run)
+        store.record([dict(r, kind="run") for r in refused], "run")
+        if not args.json:
+            print("\n".join(f"partival: {r['error']}" for r in refused), file=sys.stderr)
+        return 2
     with _session(args, store) as session:
         key = _run_key(session, args.unsafe) if session.cache is not None else None
         plans = [_given(w) if isinstance(w, dict) else case_plan(w[0], w[1], args.unsafe, key=key)

@@ -41,6 +41,24 @@ def vet_all(scenes, unsafe: bool = False):
         vet(s, unsafe)
 
 
+def refusals(work, unsafe: bool = False) -> list[dict]:
+    """The bad-input rows of a command's planned (scene, engine) runs, found before any runs:
+    vet() of every override set case_plan would run (each check's `set`, or the scene itself).
+    A dict in `work` is a row already refused (a file that did not load)."""
+    rows = []
+    for w in work:
+        if isinstance(w, dict):
+            rows.append(w)
+            continue
+        scene, engine = w
+        try:
+            vet_all([scene.override(json.loads(k)) for k in groups_of(scene, engine) or [json.dumps({})]], unsafe)
+        except SceneError as e:
+            rows.append(dict(case=scene.id, engine=engine, status="error", checks=[], metrics={}, wall_s=0.0,
+                             notes=[], error=str(e), bad_input=True))
+    return rows
+
+
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):
     """vet() the scene, then the engine -> Trajectory (notes: the pre-flight warnings first).
     fresh: always run the engine (a timed run), never a kept trajectory. Every engine's

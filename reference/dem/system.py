@@ -59,7 +59,27 @@ def _listed(scene, system):
     v = np.array([_vec3(p["v"], scene, f"geometry.particles.{i}.v") for i, p in enumerate(ps)])
     R = np.array([p["radius"] or g["radius"] for p in ps], float)
     rho = np.array([p["density"] or g["density"] for p in ps], float)
+    _distinct(x, R, system, scene)
     return x, v, R, rho
+
+
+COINCIDENT = 1e-9  # of R_i + R_j: closer than this, a contact's normal dx / |dx| is round-off
+
+
+def _distinct(x, R, system, scene):
+    """Refuse two listed particles at one point (closer than COINCIDENT (R_i + R_j), periodic
+    images included): no contact normal exists there."""
+    from scipy.spatial import cKDTree
+    per, L = system.periodic, system.length
+    u = np.where(per, np.mod(x - system.lo, L), x - x.min(0))
+    u = np.where(per & (u >= L), 0.0, u)  # mod can round up to L
+    box = np.where(per, L, 2 * (u.max(0) + L))  # a box that never wraps a non-periodic axis
+    pairs = cKDTree(u, boxsize=box).query_pairs(COINCIDENT * 2 * float(R.max()), output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(map(int, pairs[0]))
+        raise SceneError(scene.path, f"geometry.particles.{j}.x", f"particle {j} at {x[j].tolist()} m "
+                         f"coincides with particle {i} at {x[i].tolist()} m (closer than {COINCIDENT:g} "
+                         "(R_i + R_j)): their contact has no normal; move one apart")
 
 
 def _pour(scene, system):

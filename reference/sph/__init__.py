@@ -53,7 +53,10 @@ METHOD = fx.method(
             "U": Field("float", 0.0, "taylor_green: velocity amplitude, m/s"),
             "density": Field("str", "uniform", "initial density (via the inverse EOS)",
                              ("uniform", "hydrostatic", "taylor_green")),
-            "perturbation": Field("float", 0.0, "random displacement amplitude / dx", low=0.0, low_inclusive=True),
+            "perturbation": Field("float", 0.0, "random displacement amplitude / dx; below 1/2, so that "
+                                  "each particle stays in its own lattice cell: inside the fluid block "
+                                  "and the tank, never on a neighbour", low=0.0, low_inclusive=True,
+                                  high=0.5, high_inclusive=False),
             "seed": Field("int", 0, "random seed of the perturbation"),
         },
         "time": {

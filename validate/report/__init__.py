@@ -119,6 +119,13 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
             done[cid] = dict(run=[dict(kind="run", case=cid, engine=None, status="error", checks=[],
                                        metrics={}, wall_s=0.0, error=str(e), bad_input=True)],
                              convergence=[], stability=[], artifacts=None)
+    if only:  # the cases named with --case: every file and run vetted before any runs, as `run`
+        from ..runner import refusals
+        refused = [d["run"][0] for d in done.values()] + refusals(
+            [(s, e) for s in scenes.values() for e in s.engines])
+        if refused:
+            print("\n".join(f"partival: {r['error']}" for r in refused), file=sys.stderr)
+            return 2
     bench, names = [], ([] if only else _bench_names())
     with Session(jobs, scheduler, timeout, store, reuse=reuse, force=force, np=np,
                  trajectories=True) as session:
