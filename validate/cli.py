@@ -362,20 +362,10 @@ def cmd_report(args) -> int:
 
 
 def cmd_engines(args) -> int:
-    from .adapters import ENGINES, methods_of, version_of, GROUP
-    import importlib
+    from .adapters import ENGINES, GROUP, describe
     ENGINES.load()
-    rows = []
-    for name in sorted(ENGINES):
-        a = ENGINES[name]
-        probe = getattr(importlib.import_module(a.run.__module__), "available", None)
-        reason = ENGINES.broken.get(name) or (probe() if callable(probe) else None)
-        version = version_of(a)
-        if reason is None and version.endswith("not installed"):
-            reason = f"{version} (the engine's package is missing)"
-        rows.append(dict(name=name, version=version, methods=methods_of(a), origin=ENGINES.origin.get(name),
-                         available=reason is None, reason=reason, doc=a.doc))
-    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version']:58s} {','.join(r['methods']) or '-':32s} "
+    rows = [describe(name) for name in sorted(ENGINES)]
+    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version'] or '-':58s} {','.join(r['methods']) or '-':32s} "
                                       f"{r['origin']}" + (f"  [n/a: {r['reason']}]" if r["reason"] else ""))
     if not args.json:
         print(f"(engines from other packages register under the entry-point group {GROUP!r})", file=sys.stderr)

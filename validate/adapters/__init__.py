@@ -110,12 +110,31 @@ def version_of(a: Adapter) -> str:
         except Exception as e:  # noqa: BLE001 - a version that cannot be read is still a version
             return f"unknown ({type(e).__name__})"
     top = a.run.__module__.partition(".")[0]
-    for dist in (md.packages_distributions().get(top) or ["partival"]):
+    if top in ("validate", "reference"):  # partival's own module runs another code: not partival's version
+        return "unknown (the adapter declares no version)"
+    for dist in md.packages_distributions().get(top) or []:
         try:
             return f"{dist} {md.version(dist)}"
         except md.PackageNotFoundError:
             continue
     return "unknown"
+
+
+def describe(name: str) -> dict:
+    """The `partival engines` row of a registered engine: name, version (the engine's own, or
+    None with version_reason), methods (those it translates), origin, available, reason (why
+    it is not available: a string, or None), doc."""
+    import importlib
+    a = ENGINES[name]
+    probe = getattr(importlib.import_module(a.run.__module__), "available", None)
+    reason = ENGINES.broken.get(name) or (probe() if callable(probe) else None)
+    version = version_of(a)
+    unknown = version.endswith("not installed") or version.startswith("unknown") or " unknown" in version
+    if reason is None and version.endswith("not installed"):
+        reason = f"{version} (the engine's package is missing)"
+    return dict(name=name, version=None if unknown else version, methods=methods_of(a),
+                origin=ENGINES.origin.get(name), available=reason is None, reason=reason, doc=a.doc,
+                **({"version_reason": version} if unknown else {}))
 
 
 def code_of(a: Adapter, scene) -> list[str]:

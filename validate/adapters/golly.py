@@ -15,6 +15,7 @@ quadtree is centred on the origin; its leaves' rows come out one row above the R
 """
 from __future__ import annotations
 
+import functools
 import os
 import re
 import shutil
@@ -35,6 +36,24 @@ def bgolly():
     return os.environ.get("PARTIVAL_BGOLLY") or shutil.which("bgolly")
 
 
+def available() -> str | None:
+    """None when bgolly is found; else the reason."""
+    return None if bgolly() else "bgolly not found (Debian package golly: apt-get install golly)"
+
+
+@functools.lru_cache(maxsize=4)
+def _version_of(exe) -> str:
+    """bgolly's banner 'This is bgolly <version> Copyright ...' (printed first on any call)."""
+    if exe is None:
+        return "golly not installed"
+    try:
+        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=30).stdout
+    except (OSError, subprocess.SubprocessError) as e:
+        return f"golly unknown ({type(e).__name__}: {e})"
+    m = re.search(r"This is bgolly (\S+)", out)
+    return f"golly {m.group(1)}" if m else "golly unknown (no version in bgolly's banner)"
+
+
 def rules_dir():
     for d in RULES_DIRS:
         if (Path(d) / f"{BBM_RULE}.rule").exists():
@@ -43,8 +62,9 @@ def rules_dir():
 
 
 def _supports(scene):
-    if not bgolly():
-        return "bgolly not found (Debian package golly: apt-get install golly)"
+    reason = available()
+    if reason:
+        return reason
     if "rule" not in scene.effects:
         return "the scene has no rule"
     model, ini, tm = scene.effects["rule"].model, scene.initial, scene.time
@@ -210,4 +230,5 @@ def scene_cells_initial(scene):
     return A.initial_cells(scene, A.System(scene))[0]
 
 
-ADAPTER = register(Adapter("golly", _supports, _run, "Golly's bgolly (Debian package golly)"))
+ADAPTER = register(Adapter("golly", _supports, _run, "Golly's bgolly (Debian package golly)",
+                           methods=("automata",), version=lambda: _version_of(bgolly())))

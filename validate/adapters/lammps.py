@@ -36,9 +36,11 @@ def _run(scene):
 
 
 def _methods():
+    """The chapter's methods with a translator module (lammps_core and lammps_mpi are helpers)."""
     from pathlib import Path
-    return [p.stem[len("lammps_"):] for p in Path(__file__).parent.glob("lammps_*.py")
-            if p.stem != "lammps_core"]
+    from reference import effects as fx
+    fx.load_all()
+    return [m for m in fx.METHODS if (Path(__file__).parent / f"lammps_{m}.py").exists()]
 
 
 def _version():

@@ -20,13 +20,22 @@ from . import Adapter, register
 from .child import run_isolated
 
 
-def available() -> bool:
-    return importlib.util.find_spec("lifelib") is not None
+def available() -> str | None:
+    """None when lifelib is installed (found, not imported); else the reason."""
+    if importlib.util.find_spec("lifelib") is None:
+        return "python-lifelib is not installed (optional extra: pip install '.[lifelib]')"
+    return None
+
+
+def _version():
+    from ..cache import dist_version
+    return f"python-lifelib {dist_version('python-lifelib')}"
 
 
 def _supports(scene):
-    if not available():
-        return "python-lifelib is not installed (optional extra: pip install '.[lifelib]')"
+    reason = available()
+    if reason:
+        return reason
     if "rule" not in scene.effects or scene.effects["rule"].model != "life":
         return "lifelib runs Life-like (Moore) rules here; the Margolus rules are not its kind"
     ini, tm, g = scene.initial, scene.time, scene.geometry
@@ -100,4 +109,5 @@ def _run(scene):
                   notes=["lifelib (3 x 3 tiling of the torus)" if torus else "lifelib (plane)"]))
 
 
-ADAPTER = register(Adapter("lifelib", _supports, _run, "python-lifelib (optional extra)"))
+ADAPTER = register(Adapter("lifelib", _supports, _run, "python-lifelib (optional extra)",
+                           methods=("automata",), version=_version))

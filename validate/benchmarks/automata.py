@@ -118,7 +118,7 @@ def lifelib_row(cells, gens, repeats):
 
     n = cells.shape[0]
     row = dict(model="Life B3/S23", engine="lifelib (plane)", size=f"{n}^2", threads=1, bytes_per_cell=None)
-    if not lifelib_engine.available():
+    if lifelib_engine.available():
         return dict(row, status="n/a: python-lifelib not installed")
     ts = run_isolated(_lifelib_child, cells, gens, repeats)
     return dict(row, cell_updates_per_s=n * n * gens / float(np.median(ts)), best_per_s=n * n * gens / min(ts))
