@@ -13,6 +13,7 @@ import numpy as np
 
 from ..integrators import EQUATION, STABLE_H_OMEGA, n_samples
 from ..preflight import Limit, Resources, steps_of
+from ..schema import SceneError
 from ..trajectory import Diverged
 from .model import built_terms, part
 from .system import System
@@ -98,10 +99,33 @@ def bond_omega(s: System, bond) -> float:
     return float(np.sqrt(max(eigsh(K, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0], 0.0)))
 
 
+SPEED_KEY = {"particles": "geometry.particles", "pour": "geometry.speed"}
+
+
+def pass_through(scene, s: System, terms) -> None:
+    """SceneError when the fastest approach of free spheres (layouts particles and pour) would
+    overlap by their whole span (R_i + R_j, or R at a wall): the spheres pass through each other
+    (a 10^4 m/s impact) and the contact law, written for overlaps far below R, means nothing."""
+    key = SPEED_KEY.get(scene.geometry["layout"])
+    if key is None or "contact" not in scene.effects:
+        return
+    tangent = part(terms["contact"], "tangent", "its stiffness for the pre-flight stability limit", scene.path)
+    own = float(np.max(np.linalg.norm(s.v0, axis=1))) + fall_speed(scene, s)
+    for m_overlap, _, Rstar, v, wall in _contact_candidates(scene, s, terms):
+        v = own if wall else v  # the sphere's own speed at a wall (the stability limit doubles it)
+        delta, span = float(tangent(m_overlap, Rstar, max(v, 1e-12), wall)[1]), float(s.R.min()) * (1 if wall else 2)
+        if delta >= span:
+            raise SceneError(scene.path, key, f"an approach at {v:.4g} m/s overlaps by {delta:.4g} m, at least "
+                             f"{'the radius R' if wall else 'R_i + R_j'} = {span:.4g} m: the spheres would pass "
+                             f"{'into the wall' if wall else 'through each other'}; the contact law holds for "
+                             "overlaps far below R (lower the speed or stiffen the contact)")
+
+
 def modes(scene):
     """[(w rad/s, zeta, description)] of the stiff modes the scene's terms declare."""
     s = System(scene)
     terms = built_terms(scene, s)
+    pass_through(scene, s, terms)
     out = []
     cs = contact_stiffness(scene, s, terms)
     if cs is not None:
