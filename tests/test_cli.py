@@ -71,12 +71,14 @@ def test_unsafe_runs_and_reports_divergence(tmp_path):
     assert rows[0]["diverged"]["step"] > 0 and "diverged" in rows[0]["error"]
 
 
-def test_one_bad_case_does_not_stop_the_others(tmp_path):
+def test_one_bad_case_stops_the_command_before_any_run(tmp_path):
+    """Every file is vetted before any runs (issue 32): the good case is not run to the end
+    before the bad one is refused."""
     bad = tmp_path / "bad.toml"
     bad.write_text(Path(HARMONIC).read_text().replace("mass = 1.0", "mass = -1.0"))
-    rc, rows, _ = cli("run", str(bad), "mass_spring.chain", "--json", store=tmp_path)
-    assert rc == 2 and [r["status"] for r in rows] == ["error", "pass"]
-    assert "geometry.mass" in rows[0]["error"]
+    rc, rows, _ = cli("run", "mass_spring.chain", str(bad), "--json", store=tmp_path)
+    assert rc == 2 and [r["status"] for r in rows] == ["error"]
+    assert "geometry.mass" in rows[0]["error"] and rows[0]["bad_input"]
 
 
 def test_converge_json(tmp_path):
