@@ -333,7 +333,7 @@ def test_absent_peers_are_n_a_with_the_reason(monkeypatch):
     from validate.runner import run_case
     from validate import cases
     monkeypatch.setattr(golly, "bgolly", lambda: None)
-    monkeypatch.setattr(lifelib_engine, "available", lambda: False)
+    monkeypatch.setattr(lifelib_engine.importlib.util, "find_spec", lambda name: None)
     sc = cases.load("automata.gosper_gun", quick=True)
     for engine, why in (("golly", "bgolly not found"), ("lifelib", "python-lifelib is not installed")):
         row = run_case(sc, engine)
@@ -342,7 +342,7 @@ def test_absent_peers_are_n_a_with_the_reason(monkeypatch):
 
 def test_peers_say_what_they_cannot_run():
     from validate.adapters import golly, lifelib_engine
-    if lifelib_engine.available():
+    if lifelib_engine.available() is None:  # None: installed (else the reason)
         long_torus = scene(n=64, steps=100)
         assert "3 x 3 tiling" in lifelib_engine.ADAPTER.supports(long_torus)
         assert "Margolus" in lifelib_engine.ADAPTER.supports(scene(rule="bbm"))
