@@ -77,6 +77,11 @@ REFUSED = [
     (["run", "dem.hertz_restitution", "--set", PAIR_AT.format(v=5000.0)], "geometry.particles", "pass through"),
     (["run", "dem.hooke_wall", "--set", "geometry.particles=[{x=[0,0,0.010000001],v=[0,0,-10000.0]}]"],
      "geometry.particles", "into the wall"),
+    # a poured column at half a diameter or closer starts with each centre inside its neighbour
+    # (1e-12: a 53 TiB lattice index)
+    (["run", "dem.pour", "--set", "geometry.spacing=1e-12"], "geometry.spacing", "overlapping"),
+    (["run", "dem.pour", "--set", "geometry.spacing=0.5"], "geometry.spacing", "overlapping"),
+    (["run", "dem.pour", "--set", "geometry.spacing=0.3"], "geometry.spacing", "overlapping"),
     # SPH: 100 dx of random displacement put particles outside the tank
     (["run", "sph.dam_break", "--set", "initial.perturbation=100"], "initial.perturbation", "0.5"),
     (["run", "sph.cfl_limit", "--set", "initial.perturbation=0.5"], "initial.perturbation", "0.5"),

@@ -90,6 +90,10 @@ def _pour(scene, system):
     n, R = g["n"], g["radius"]
     if n < 1:
         raise SceneError(scene.path, "geometry.n", "layout 'pour' needs n >= 1")
+    if g["spacing"] <= 0.5:  # a dense start (0.999: validate/benchmarks/dem.py) is fine
+        raise SceneError(scene.path, "geometry.spacing", f"pour: spacing = {g['spacing']:g} diameters; above "
+                         "1/2, or the column's spheres start overlapping by more than R, each centre "
+                         "inside its neighbour, where no contact law holds")
     rng = np.random.default_rng(g["seed"])
     a = g["spacing"] * 2 * R * (1 + g["polydispersity"])
     cols = np.maximum(1, np.floor(system.length[:2] / a).astype(int))
@@ -97,9 +101,10 @@ def _pour(scene, system):
     if system.lo[2] + a * (layers + 0.5) > system.hi[2]:
         raise SceneError(scene.path, "geometry.box_hi", f"the column of {layers} layers does not fit: "
                          f"need box_hi[2] >= {system.lo[2] + a * (layers + 0.5):.6g}")
-    ijk = np.stack(np.meshgrid(np.arange(cols[0]), np.arange(cols[1]), np.arange(layers), indexing="ij"), -1)
-    ijk = ijk.reshape(-1, 3)
-    ijk = ijk[np.argsort(ijk[:, 2], kind="stable")][:n]  # fill layer by layer from the floor
+    # fill layer by layer from the floor, (i, j) in order within a layer: the k-th site, O(n)
+    k = np.arange(n, dtype=np.int64)
+    per_layer = int(cols[0]) * int(cols[1])
+    ijk = np.stack([k % per_layer // cols[1], k % per_layer % cols[1], k // per_layer], 1)
     step = np.array([system.length[0] / cols[0], system.length[1] / cols[1], a])
     x = system.lo + (ijk + 0.5) * step
     jit = (step.min() - 2 * R * (1 + g["polydispersity"])) / 2
