@@ -195,7 +195,7 @@ def _human_run(r):
 
 
 def cmd_run(args) -> int:
-    from .runner import case_plan
+    from .runner import case_plan, refusals
 
     engines, store = _engines(args.engine), _store(args)
     rows, work = [], []
@@ -207,6 +207,13 @@ def cmd_run(args) -> int:
                              notes=[], error=str(e), bad_input=True))
             continue
         work += [(scene, engine) for engine in engines or scene.engines]
+    refused = refusals(work, args.unsafe)  # every file and run vetted before any runs
+    if refused:
+        _emit(refused, args.json, _human_run)
+        store.record([dict(r, kind="run") for r in refused], "run")
+        if not args.json:
+            print("\n".join(f"partival: {r['error']}" for r in refused), file=sys.stderr)
+        return 2
     with _session(args, store) as session:
         key = _run_key(session, args.unsafe) if session.cache is not None else None
         plans = [_given(w) if isinstance(w, dict) else case_plan(w[0], w[1], args.unsafe, key=key)
@@ -355,20 +362,10 @@ def cmd_report(args) -> int:
 
 
 def cmd_engines(args) -> int:
-    from .adapters import ENGINES, methods_of, version_of, GROUP
-    import importlib
+    from .adapters import ENGINES, GROUP, describe
     ENGINES.load()
-    rows = []
-    for name in sorted(ENGINES):
-        a = ENGINES[name]
-        probe = getattr(importlib.import_module(a.run.__module__), "available", None)
-        reason = ENGINES.broken.get(name) or (probe() if callable(probe) else None)
-        version = version_of(a)
-        if reason is None and version.endswith("not installed"):
-            reason = f"{version} (the engine's package is missing)"
-        rows.append(dict(name=name, version=version, methods=methods_of(a), origin=ENGINES.origin.get(name),
-                         available=reason is None, reason=reason, doc=a.doc))
-    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version']:58s} {','.join(r['methods']) or '-':32s} "
+    rows = [describe(name) for name in sorted(ENGINES)]
+    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version'] or '-':58s} {','.join(r['methods']) or '-':32s} "
                                       f"{r['origin']}" + (f"  [n/a: {r['reason']}]" if r["reason"] else ""))
     if not args.json:
         print(f"(engines from other packages register under the entry-point group {GROUP!r})", file=sys.stderr)

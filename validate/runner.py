@@ -12,7 +12,7 @@ from reference.schema import SceneError
 from reference.trajectory import Diverged
 from . import adapters
 from .adapters.child import EngineError
-from .adapters.reference import preflight, resources
+from .adapters.reference import audit, preflight, resources
 from .analytic import VALUES
 from .checks import evaluate
 from .execute import rebuild
@@ -41,11 +41,31 @@ def vet_all(scenes, unsafe: bool = False):
         vet(s, unsafe)
 
 
+def refusals(work, unsafe: bool = False) -> list[dict]:
+    """The bad-input rows of a command's planned (scene, engine) runs, found before any runs:
+    vet() of every override set case_plan would run (each check's `set`, or the scene itself).
+    A dict in `work` is a row already refused (a file that did not load)."""
+    rows = []
+    for w in work:
+        if isinstance(w, dict):
+            rows.append(w)
+            continue
+        scene, engine = w
+        try:
+            vet_all([scene.override(json.loads(k)) for k in groups_of(scene, engine) or [json.dumps({})]], unsafe)
+        except SceneError as e:
+            rows.append(dict(case=scene.id, engine=engine, status="error", checks=[], metrics={}, wall_s=0.0,
+                             notes=[], error=str(e), bad_input=True))
+    return rows
+
+
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):
     """vet() the scene, then the engine -> Trajectory (notes: the pre-flight warnings first).
-    fresh: always run the engine (a timed run), never a kept trajectory."""
+    fresh: always run the engine (a timed run), never a kept trajectory. Every engine's
+    trajectory passes the method's audit (Diverged: e.g. a DEM run that gained energy)."""
     notes = vet(scene, unsafe)
     traj = adapters.get(engine).run(scene) if fresh else trajectory(scene, engine)
+    audit(scene, traj)
     traj.meta.setdefault("notes", [])
     traj.meta["notes"] = notes + list(traj.meta["notes"])
     return traj
