@@ -228,9 +228,10 @@ class Local:
 
 
 class Dask:
-    """A dask.distributed cluster through Client.get_executor(): `address` is a scheduler
-    address (tcp://host:8786) or "local" (a LocalCluster of `workers` processes, one thread
-    each)."""
+    """A dask.distributed cluster: `address` is a scheduler address (tcp://host:8786) or "local"
+    (a LocalCluster of `workers` processes, one thread each). A task past its time limit is
+    stopped by restarting the worker that runs it (through its nanny, as `dask worker` and
+    LocalCluster start them); dask runs that worker's other tasks again."""
 
     def __init__(self, address: str, workers: int):
         try:
@@ -241,29 +242,63 @@ class Dask:
         self.cluster = None
         try:
             if address == "local":
+                # the HTTP server starts even with dashboard_address None (on 8787, or another port
+                # with a warning when a cluster has it): one the OS picks, on 127.0.0.1 as the rest
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None)
+                                            dashboard_address=":0")
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(address, timeout=30)
         except OSError as e:
             raise SceneError("--scheduler", "", f"cannot reach the dask scheduler {address!r}: {e}") from None
-        self.executor = self.client.get_executor(pure=False)
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.kind = (f"dask LocalCluster, {self.workers} workers" if self.cluster else
                      f"dask cluster at {address}, {self.workers} worker threads")
+        self.running: dict[Future, Any] = {}  # our future -> the dask future (its key, its worker)
 
     def submit(self, fn, *args):
-        return self.executor.submit(fn, *args)
+        d = self.client.submit(fn, *args, pure=False)
+        f = Future()
+        self.running[f] = d
+        d.add_done_callback(lambda d, f=f: self._settle(d, f))
+        return f
+
+    def _settle(self, d, f):
+        """In dask's callback thread: the dask future's outcome to ours (unless cancelled)."""
+        self.running.pop(f, None)
+        try:
+            f.set_result(d.result())
+        except BaseException as e:
+            try:
+                f.set_exception(e)
+            except Exception:  # InvalidStateError: it was cancelled (stopped at its time limit)
+                pass
+
+    def stop(self, futures) -> str:
+        """Stop the tasks of `futures` (past their time limit): cancel them and restart the
+        workers that run them. Returns "" or why one could not be stopped."""
+        ds = [self.running.pop(f) for f in futures if f in self.running]
+        keys = {d.key for d in ds}
+        on = [w for w, ks in self.client.processing().items() if keys & set(ks)]
+        self.client.cancel(ds)
+        if not on:
+            return ""
+        try:
+            status = self.client.restart_workers(on, timeout=60, raise_for_error=False)
+        except Exception as e:  # e.g. a worker without a nanny cannot be restarted
+            status = {w: f"{type(e).__name__}: {e}" for w in on}
+        bad = {w: s for w, s in status.items() if s not in ("OK", "removed")}
+        return f"; its dask worker could not be restarted ({bad}): the task may run on" if bad else ""
 
     def restart(self):
-        pass  # a dask worker's hung thread cannot be stopped; its task is dropped
+        pass  # a dead dask worker is replaced by its nanny, its tasks run again by the scheduler
 
     def kill(self):
         self.shutdown()
 
     def shutdown(self):
         try:
+            self.client.cancel(list(self.running.values()))
             self.client.close()
         finally:
             if self.cluster is not None:
@@ -411,11 +446,12 @@ class _Driver:
         late = [f for f, (_, _, _, t0, _) in self.inflight.items() if now - t0 > self.timeout]
         if not late:
             return
+        note = self.pool.stop(late) if isinstance(self.pool, Dask) else ""
         for f in late:
             node, slot, task, _, _ = self.inflight.pop(f)
             f.cancel()
             self._finish_task(node, slot, task, _failed(
-                task, f"did not finish within {self.timeout:g} s (stopped; --timeout sets the limit)"))
+                task, f"did not finish within {self.timeout:g} s (stopped; --timeout sets the limit){note}"))
         if isinstance(self.pool, Local):  # the hung worker cannot be stopped alone
             again = [(n, s, t) for (n, s, t, _, _) in self.inflight.values()]
             self.inflight.clear()
