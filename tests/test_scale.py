@@ -1,5 +1,5 @@
-"""The execution layer at the report's level: the same rows serially, on a process pool and on a
-dask LocalCluster; a second report answered from the store; a changed case re-run alone;
+"""The execution layer at the report's level: the same rows serially and on a process pool (on
+dask: tests/test_dask.py); a second report answered from the store; a changed case re-run alone;
 --force; Ctrl-C keeping what finished. Cases: tests/scale_cases (a few seconds each)."""
 import json
 import os
@@ -7,8 +7,6 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = Path(__file__).resolve().parent / "scale_cases"
@@ -102,16 +100,6 @@ def test_rows_equal_serially_in_parallel_and_on_dask_then_come_from_the_store(tm
     assert by[("mass_spring.tinychain", "stability")] is True
     forced = report(tmp_path, store, "--force", cases=cases)
     assert forced.returncode == 0 and " 0 tasks answered from the store" in forced.stderr, forced.stderr
-
-
-def test_dask_local_cluster_rows_equal_the_serial_rows(tmp_path):
-    pytest.importorskip("distributed", reason="dask is an optional extra: pip install 'partival[dask]'")
-    serial = report(tmp_path, tmp_path / "s1", "--no-cache")
-    dask = report(tmp_path, tmp_path / "s3", "-j", "2", "--scheduler", "local")
-    assert serial.returncode == 0 and dask.returncode == 0, serial.stderr + dask.stderr
-    assert "dask LocalCluster, 2 workers" in dask.stderr
-    a = rows(tmp_path / "s1")
-    assert len(a) > 4 and [strip(r) for r in rows(tmp_path / "s3")] == [strip(r) for r in a]
 
 
 def test_ctrl_c_stops_the_report_and_keeps_every_finished_result(tmp_path):

@@ -19,10 +19,13 @@ propagates, after every finished result has been stored.
 """
 from __future__ import annotations
 
+import logging
 import multiprocessing as mp
 import os
 import platform
 import signal
+import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -240,12 +243,17 @@ class Dask:
             raise SceneError("--scheduler", "", "dask.distributed is not installed (pip install "
                              "'partival[dask]')") from None
         self.cluster = None
+        if address != "local":
+            _reachable(address)
         try:
             if address == "local":
                 # the HTTP server starts even with dashboard_address None (on 8787, or another port
                 # with a warning when a cluster has it): one the OS picks, on 127.0.0.1 as the rest
+                # and its logs are dask's internals (a task cancelled at its time limit; a worker's
+                # heartbeat meeting the scheduler closed first, a traceback at the end of a
+                # report): what matters comes back as each task's result or error
                 self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=":0")
+                                            dashboard_address=":0", silence_logs=logging.CRITICAL)
                 self.client = Client(self.cluster)
             else:
                 self.client = Client(address, timeout=30)
@@ -255,6 +263,7 @@ class Dask:
         self.kind = (f"dask LocalCluster, {self.workers} workers" if self.cluster else
                      f"dask cluster at {address}, {self.workers} worker threads")
         self.running: dict[Future, Any] = {}  # our future -> the dask future (its key, its worker)
+        self.restarting, self.restarts = set(), []  # workers being restarted, the threads doing it
 
     def submit(self, fn, *args):
         d = self.client.submit(fn, *args, pure=False)
@@ -274,41 +283,75 @@ class Dask:
             except Exception:  # InvalidStateError: it was cancelled (stopped at its time limit)
                 pass
 
-    def stop(self, futures) -> str:
+    def stop(self, futures):
         """Stop the tasks of `futures` (past their time limit): cancel them and restart the
-        workers that run them. Returns "" or why one could not be stopped."""
+        workers that run them, in the background (a restart takes seconds; the report goes on)."""
         ds = [self.running.pop(f) for f in futures if f in self.running]
         keys = {d.key for d in ds}
-        on = [w for w, ks in self.client.processing().items() if keys & set(ks)]
+        on = [w for w, ks in self.client.processing().items() if keys & set(ks) and w not in self.restarting]
         self.client.cancel(ds)
-        if not on:
-            return ""
+        if on:
+            self.restarting.update(on)
+            t = threading.Thread(target=self._restart, args=(on,), daemon=True)
+            t.start()
+            self.restarts.append(t)
+
+    def _restart(self, workers):
         try:
-            status = self.client.restart_workers(on, timeout=60, raise_for_error=False)
+            status = self.client.restart_workers(workers, timeout=120, raise_for_error=False)
         except Exception as e:  # e.g. a worker without a nanny cannot be restarted
-            status = {w: f"{type(e).__name__}: {e}" for w in on}
+            status = {w: f"{type(e).__name__}: {e}" for w in workers}
+        finally:
+            self.restarting.difference_update(workers)
         bad = {w: s for w, s in status.items() if s not in ("OK", "removed")}
-        return f"; its dask worker could not be restarted ({bad}): the task may run on" if bad else ""
+        if bad:
+            print(f"warning: dask workers running a task past --timeout could not be restarted: {bad}; "
+                  "the task may run on there", file=sys.stderr)
 
     def restart(self):
         pass  # a dead dask worker is replaced by its nanny, its tasks run again by the scheduler
 
     def kill(self):
-        self.shutdown()
+        self.shutdown(wait=False)
 
-    def shutdown(self):
+    def shutdown(self, wait=True):
+        """wait: for the workers being restarted (a late task's) to be back, up to 2 min."""
         try:
             self.client.cancel(list(self.running.values()))
+            for t in self.restarts if wait else ():
+                t.join(130)
             self.client.close()
         finally:
             if self.cluster is not None:
                 self.cluster.close()
 
 
+def _reachable(address: str):
+    """Refuse, at once, an address that is not a dask scheduler's form, or a tcp one where
+    nothing listens (dask itself retries a refused connection for 30 s)."""
+    import socket
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+    from distributed.comm.registry import backends
+    choices = ("local", "tcp://host:port")
+    try:
+        scheme, loc = parse_address(address)
+        if scheme not in backends:
+            raise ValueError(f"unknown protocol {scheme!r} (dask knows {', '.join(sorted(backends))})")
+        host, port = parse_host_port(loc) if scheme in ("tcp", "tls") else (None, None)
+    except (ValueError, TypeError) as e:
+        raise SceneError("--scheduler", "", f"{address!r} is not a dask scheduler address: {e}", choices) from None
+    if scheme == "tcp":
+        try:
+            socket.create_connection((host or "127.0.0.1", port), timeout=10).close()
+        except OSError as e:
+            raise SceneError("--scheduler", "", f"cannot reach the dask scheduler {address!r}: {e}") from None
+
+
 def make_pool(jobs: int = 1, scheduler: str | None = None, isolate: bool = False):
     """The executor for `-j jobs` / `--scheduler`: Inline for one job (unless isolate: a task
     time limit needs a worker process that can be killed), else Local or Dask."""
-    if scheduler:
+    if scheduler is not None:  # '' too: refused, not silently this process
         return Dask(scheduler, jobs)
     if jobs <= 1 and not isolate:
         return Inline()
@@ -446,12 +489,13 @@ class _Driver:
         late = [f for f, (_, _, _, t0, _) in self.inflight.items() if now - t0 > self.timeout]
         if not late:
             return
-        note = self.pool.stop(late) if isinstance(self.pool, Dask) else ""
+        if isinstance(self.pool, Dask):
+            self.pool.stop(late)
         for f in late:
             node, slot, task, _, _ = self.inflight.pop(f)
             f.cancel()
             self._finish_task(node, slot, task, _failed(
-                task, f"did not finish within {self.timeout:g} s (stopped; --timeout sets the limit){note}"))
+                task, f"did not finish within {self.timeout:g} s (stopped; --timeout sets the limit)"))
         if isinstance(self.pool, Local):  # the hung worker cannot be stopped alone
             again = [(n, s, t) for (n, s, t, _, _) in self.inflight.values()]
             self.inflight.clear()

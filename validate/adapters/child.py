@@ -5,7 +5,7 @@ is a daemonic process, and multiprocessing refuses children to those ("daemonic 
 not allowed to have children"), so LAMMPS could not run on a dask cluster. Calls and answers
 travel as length-prefixed pickles on the child's stdin and stdout; the child starts in a session
 (process group) of its own, so that `kill_all` (or a timeout) ends it with every process it
-started (mpiexec and its ranks), and a child whose parent is gone ends itself.
+started, and a child whose parent is gone ends itself.
 """
 from __future__ import annotations
 
