@@ -264,6 +264,7 @@ class Dask:
                      f"dask cluster at {address}, {self.workers} worker threads")
         self.running: dict[Future, Any] = {}  # our future -> the dask future (its key, its worker)
         self.restarting, self.restarts = set(), []  # workers being restarted, the threads doing it
+        self.closed = False
 
     def submit(self, fn, *args):
         d = self.client.submit(fn, *args, pure=False)
@@ -315,7 +316,11 @@ class Dask:
         self.shutdown(wait=False)
 
     def shutdown(self, wait=True):
-        """wait: for the workers being restarted (a late task's) to be back, up to 2 min."""
+        """wait: for the workers being restarted (a late task's) to be back, up to 2 min. Once
+        (Ctrl-C kills the pool in drive and again as the session ends)."""
+        if self.closed:
+            return
+        self.closed = True
         try:
             self.client.cancel(list(self.running.values()))
             for t in self.restarts if wait else ():
