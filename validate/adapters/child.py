@@ -237,15 +237,17 @@ def _serve(inp, out):
     os.dup2(null, 0)
     os.close(null)
     threading.Thread(target=_watch, args=(inp.fileno(),), daemon=True).start()
+    last = dict(os.environ)  # the parent's environment as last seen: what it unsets, this unsets
     while True:
         head = inp.read(_HEAD.size)
         if len(head) < _HEAD.size:
             return
         try:
             fn, args, env = pickle.loads(inp.read(_HEAD.unpack(head)[0]))
-            for k in set(os.environ) - set(env):
-                del os.environ[k]
+            for k in set(last) - set(env):  # what the engine set itself stays
+                os.environ.pop(k, None)
             os.environ.update(env)
+            last = env
             reply = ("ok", fn(*args))
         except BaseException as e:  # report everything the engine raised, with its type
             reply = ("error", f"{type(e).__name__}: {e}", traceback.format_exc(limit=3))
