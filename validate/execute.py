@@ -4,7 +4,7 @@ A command describes its work as *plans*: generators that yield batches of `Task`
 picklable calls of module-level functions) or of other plans, receive their results in batch
 order, and return a value (a result row). `drive` runs many plans at once on a
 `concurrent.futures.Executor` — `Inline` (this process, one task after another, exactly what
-partival always did), a `ProcessPoolExecutor` (`-j N`) or a dask `Client.get_executor()`
+partival always did), a `ProcessPoolExecutor` (`-j N`) or a dask client's futures
 (`--scheduler tcp://host:8786` or `local`) — so nothing here schedules: it only keeps at most
 one task per worker in flight (so a task's wall-clock limit starts when it starts), answers a
 task from the content-addressed store when it can (validate.cache), and hands each result to
@@ -287,7 +287,7 @@ class Dask:
     def stop(self, futures):
         """Stop the tasks of `futures` (past their time limit): cancel them and restart the
         workers that run them, in the background (a restart takes seconds; the report goes on)."""
-        ds = [self.running.pop(f) for f in futures if f in self.running]
+        ds = [d for d in (self.running.pop(f, None) for f in futures) if d is not None]
         keys = {d.key for d in ds}
         on = [w for w, ks in self.client.processing().items() if keys & set(ks) and w not in self.restarting]
         self.client.cancel(ds)
@@ -322,7 +322,7 @@ class Dask:
             return
         self.closed = True
         try:
-            self.client.cancel(list(self.running.values()))
+            self.client.cancel(list(self.running.copy().values()))  # copy: _settle pops from it
             for t in self.restarts if wait else ():
                 t.join(130)
             self.client.close()
