@@ -11,11 +11,12 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 from reference.schema import SceneError
 from reference.scene import parse_set
 from . import cases
-from .results import Store
+from .results import Store, unusable
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -156,12 +157,20 @@ def _engines(names) -> list[str]:
     return list(names or ())
 
 
-def _store(args) -> Store:
-    store = Store(args.store)
-    reason = store.unusable()
+def _folder(option: str, given: str | None, default, what: str):
+    """The folder an option names (`default` where it is left out), refused (SceneError naming
+    the option) before any work where it is empty, not a folder or cannot be written."""
+    if given is not None and not given.strip():
+        raise SceneError(option, "", f"an empty path names no folder (without the option: {default})")
+    path = Path(given) if given is not None else Path(default)
+    reason = unusable(path, what)
     if reason:
-        raise SceneError("--store", "", reason)
-    return store
+        raise SceneError(option, "", reason)
+    return path
+
+
+def _store(args) -> Store:
+    return Store(_folder("--store", args.store, Store().root, "results store"))
 
 
 def _sets(args) -> dict:
@@ -349,7 +358,8 @@ def cmd_effects(args) -> int:
 def cmd_report(args) -> int:
     from .report import build
 
-    return build(out=args.out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
+    out = _folder("--out", args.out, cases.ROOT / "reports", "report folder")
+    return build(out=out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
                  scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
                  reuse=not args.no_cache, timing=args.timing)
 

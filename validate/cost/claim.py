@@ -13,9 +13,7 @@ Versatile: which of the problems each method can pose at all (the dam break has 
 """
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 from ..stability import probe
 from .measure import route_scene
@@ -101,12 +99,7 @@ def scans(quick=False, progress=None) -> list[dict]:
 def stability_rows(store, cases=("lbm.stability", "sph.cfl_limit")) -> list[dict]:
     """The latest stored stability study of each (case, name)."""
     latest = {}
-    for path in sorted(Path(store.root).glob("*.jsonl")):
-        with open(path) as fh:
-            for line in fh:
-                if '"kind": "stability"' not in line:
-                    continue
-                r = json.loads(line)
-                if r.get("case") in cases and r.get("measured") is not None:
-                    latest[(r["case"], r["name"])] = r
+    for r in store.scan('"kind": "stability"'):
+        if r.get("case") in cases and r.get("measured") is not None:
+            latest[(r["case"], r.get("name"))] = r
     return list(latest.values())

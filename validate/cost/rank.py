@@ -11,7 +11,6 @@ wall_s, memory_bytes, reached, extrapolated (only ever extended).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 from reference.preflight import memory_budget
 from . import TOLERANCES
@@ -24,14 +23,9 @@ ORDER = {"reached": 0, "extrapolated": 0, "not reachable": 1, "not measured": 2,
 def stored(store, problem) -> list[dict]:
     """The latest stored row of each (route, route_key, value) of the problem, kind = cost."""
     latest = {}
-    for path in sorted(Path(store.root).glob("*.jsonl")):
-        with open(path) as fh:
-            for line in fh:
-                if '"kind": "cost"' not in line or f'"problem": "{problem.name}"' not in line:
-                    continue
-                r = json.loads(line)
-                if r.get("status") == "measured":
-                    latest[(r["route"], r.get("route_key"), json.dumps(r["value"]))] = r
+    for r in store.scan('"kind": "cost"', f'"problem": "{problem.name}"'):
+        if r.get("status") == "measured" and "route" in r and "value" in r:
+            latest[(r["route"], r.get("route_key"), json.dumps(r["value"]))] = r
     return list(latest.values())
 
 

@@ -347,8 +347,14 @@ def _page(title, body, env, quick, depth=0) -> str:
 
 
 def _primary_error(run_row):
-    checks = run_row.get("checks") or []
-    return checks[0]["error"] if checks else None
+    checks = run_row.get("checks")
+    first = checks[0] if isinstance(checks, list) and checks else None
+    return first.get("error") if isinstance(first, dict) else None
+
+
+def _num(x, spec):
+    """A number formatted, or None where a row holds none (null, or a foreign value in the store)."""
+    return format(x, spec) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
 
 
 def _change(store, row, run_id):
@@ -356,14 +362,16 @@ def _change(store, row, run_id):
     if prev is None:
         return "first run"
     if row["kind"] == "run":
-        a, b = _primary_error(prev), _primary_error(row)
+        a, b = _num(_primary_error(prev), ".3g"), _num(_primary_error(row), ".3g")
         same = prev.get("status") == row.get("status")
-        delta = "" if a is None or b is None else f"; error {a:.3g} -> {b:.3g}"
+        delta = "" if a is None or b is None else f"; error {a} -> {b}"
         return ("unchanged" if same else f"{prev.get('status')} -> {row.get('status')}") + delta
     if row["kind"] == "convergence":
-        return f"order {prev['observed_order']:.3f} -> {row['observed_order']:.3f}"
-    if row["kind"] == "stability" and prev.get("measured") and row.get("measured"):
-        return f"boundary {prev['measured']:.6g} -> {row['measured']:.6g}"
+        a, b = _num(prev.get("observed_order"), ".3f"), _num(row.get("observed_order"), ".3f")
+        return f"order {a or 'n/a'} -> {b or 'n/a'}"
+    a, b = _num(prev.get("measured"), ".6g"), _num(row.get("measured"), ".6g")
+    if row["kind"] == "stability" and a and b:
+        return f"boundary {a} -> {b}"
     return ""
 
 
