@@ -24,6 +24,7 @@ import importlib.util
 import json
 import os
 import pickle
+import sys
 import time
 from pathlib import Path
 
@@ -190,28 +191,40 @@ class Cache:
     def __init__(self, root, revision: str = "unknown", force: bool = False):
         self.root = Path(root)
         self.revision, self.force = revision, force
-        self.hits = self.misses = self.ran = 0
+        self.hits = self.misses = self.ran = self.unkept = 0
 
     def _path(self, key: str) -> Path:
         return self.root / key[:2] / f"{key}.json"
 
     def get(self, key: str) -> dict | None:
+        """The entry stored under `key`; None where there is none or it is torn or foreign."""
         try:
             entry = json.loads(self._path(key).read_text())
-        except (OSError, ValueError):
+        except (OSError, ValueError, RecursionError):
             return None
-        return entry if entry.get("key") == key else None
+        ok = (isinstance(entry, dict) and entry.get("key") == key and isinstance(entry.get("result"), dict)
+              and "ok" in entry["result"] and "revision" in entry and "computed_at" in entry)
+        return entry if ok else None
 
     def put(self, key: str, entry: dict):
+        """Keep an entry (atomically); a disk that cannot take it keeps nothing and warns once
+        (the cache only saves work: the result itself is in the command's rows)."""
         path = self._path(key)
-        path.parent.mkdir(parents=True, exist_ok=True)
         data = canonical(dict(entry, key=key)).encode()
         tmp = path.with_name(f".{path.name}.{os.getpid()}.{time.monotonic_ns()}.tmp")
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(tmp, "wb") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except OSError as e:
+            tmp.unlink(missing_ok=True)
+            if not self.unkept:
+                print(f"partival: warning: the results store's cache {self.root} cannot keep results "
+                      f"({e.strerror or e}); they are computed again next time", file=sys.stderr, flush=True)
+            self.unkept += 1
 
     def find(self, task) -> dict | None:
         """A stored result for the task, marked reused with the revision that made it."""
@@ -273,7 +286,8 @@ def load_trajectory(key: str):
             return None
         with open(d / f"{key}.pkl", "rb") as f:
             return pickle.load(f)
-    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError):
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError,  # a torn or
+            ValueError, KeyError, IndexError, TypeError):  # foreign pickle raises any of these
         return None
 
 
@@ -285,10 +299,13 @@ def save_trajectory(key: str, traj):
     data = pickle.dumps(traj, protocol=pickle.HIGHEST_PROTOCOL)
     if len(data) > TRAJ_MAX:
         return
-    d.mkdir(parents=True, exist_ok=True)
     tmp = d / f".{key}.{os.getpid()}.tmp"
-    tmp.write_bytes(data)
-    os.replace(tmp, d / f"{key}.pkl")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        tmp.write_bytes(data)
+        os.replace(tmp, d / f"{key}.pkl")
+    except OSError:  # a full disk: the picture is drawn from a fresh run next time
+        tmp.unlink(missing_ok=True)
 
 
 def prune_trajectories(d: Path, total: float = TRAJ_TOTAL):
