@@ -325,6 +325,19 @@ def test_an_unusable_folder_is_refused_before_any_work(args, option, word, store
     assert good_rows(store) == good
 
 
+
+def test_a_report_folder_that_fills_up_keeps_the_rows(store, tmp_path):
+    """--out passed the check, then the disk filled while the pages were written (250 kB)."""
+    good = good_rows(store)
+    with tmpfs(tmp_path / "disk", "400k") as disk:
+        fill(disk, 8)
+        r = cli(*REPORT, "--out", str(disk / "reports"), "--store", str(store))
+        assert r.returncode == 2, r.stderr
+        last = r.stderr.strip().splitlines()[-1]
+        assert last.startswith(f"partival: --out: cannot write {disk / 'reports'}/") and "No space left" in last, last
+        assert not [p for p in disk.rglob(".*")], "a temporary file left behind"
+    assert good < good_rows(store) and indexed(store) == good_rows(store), "the report's rows are kept"
+
 # --- the store's cache (cache/ and trajectories/) -------------------------------------------------
 def test_the_cache_answers_nothing_for_a_torn_or_foreign_entry(tmp_path):
     from validate.cache import Cache

@@ -359,9 +359,15 @@ def cmd_report(args) -> int:
     from .report import build
 
     out = _folder("--out", args.out, cases.ROOT / "reports", "report folder")
-    return build(out=out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
-                 scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
-                 reuse=not args.no_cache, timing=args.timing)
+    try:
+        return build(out=out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
+                     scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
+                     reuse=not args.no_cache, timing=args.timing)
+    except OSError as e:  # the disk filled up while the pages were written (after the rows were kept)
+        if not e.filename or out.resolve() not in Path(e.filename).resolve().parents:
+            raise
+        raise SceneError("--out", "", f"cannot write {e.filename}: {e.strerror}; the rows are kept in the "
+                                      "results store") from None
 
 
 def cmd_engines(args) -> int:

@@ -409,12 +409,15 @@ def _drawn_from(obj):
 
 
 def _draw_one(i: int):
-    """Draw deferred figure i (in a forked child, which inherits the list): None or the error."""
+    """Draw deferred figure i (in a forked child, which inherits the list): None, or the error
+    and, for a file that could not be written, its (errno, strerror, filename)."""
     try:
         _DRAWS["todo"][i][0]()
         return None
+    except OSError as e:  # the report folder is full: the others are drawn, then the report fails
+        return f"{type(e).__name__}: {e}", (e.errno, e.strerror, e.filename)
     except Exception as e:  # one broken figure is reported; the others are drawn
-        return f"{type(e).__name__}: {e}"
+        return f"{type(e).__name__}: {e}", None
 
 
 def _draw_figures(jobs: int) -> int:
@@ -432,8 +435,11 @@ def _draw_figures(jobs: int) -> int:
         if err is None:
             atomic_write(mark, key)
         else:
-            _say(f"figure {png.name} failed: {err}")
+            _say(f"figure {png.name} failed: {err[0]}")
     todo.clear()
+    unwritten = [err[1] for err in errors if err and err[1]]
+    if unwritten:
+        raise OSError(*unwritten[0])
     return n
 
 

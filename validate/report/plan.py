@@ -14,6 +14,7 @@ from pathlib import Path
 from reference.scene import thaw
 from .. import cache
 from ..execute import Task
+from ..results import atomic_write
 
 
 def case_plan(scene, session, out: Path, quick: bool = False):
@@ -129,12 +130,11 @@ def _place(res, out: Path):
         return f"{res['error']['type']}: {res['error']['message']}"
     v = res["value"]
     if v["files"] and isinstance(next(iter(v["files"].values())), (bytes, bytearray)):
-        for rel, data in v["files"].items():
-            target = Path(out) / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
-            tmp.write_bytes(data)
-            os.replace(tmp, target)
+        try:
+            for rel, data in v["files"].items():
+                atomic_write(Path(out) / rel, data)
+        except OSError as e:  # a full report folder: the case's rows stand, its page says so
+            return f"{e.filename}: {e.strerror}"
     return [(title, Path(out) / rel) for title, rel in v["items"]]
 
 
