@@ -189,6 +189,31 @@ def test_an_index_left_without_rows_is_rebuilt(store):
     assert len(indexed(store)) == len(good) + 1 == len(good_rows(store))
 
 
+
+# (what stands in the store, how it is made, a word of the warning)
+ODD = [
+    ("index a FIFO", lambda s: os.mkfifo(s / "index.sqlite"), "the next command rebuilds it"),
+    ("index a folder", lambda s: (s / "index.sqlite").mkdir(), "to have it rebuilt"),
+    ("index a link to /dev/zero", lambda s: (s / "index.sqlite").symlink_to("/dev/zero"), "the next command rebuilds it"),
+    ("rows a FIFO", lambda s: os.mkfifo(s / "fifo.jsonl"), "fifo.jsonl: not a regular file"),
+    ("rows a link to /dev/zero", lambda s: (s / "zero.jsonl").symlink_to("/dev/zero"), "zero.jsonl: not a regular file"),
+    ("rows a folder", lambda s: (s / "dir.jsonl").mkdir(), "dir.jsonl: not a regular file"),
+]
+
+
+@pytest.mark.parametrize("what,make,word", ODD, ids=[o[0] for o in ODD])
+def test_an_odd_file_in_the_store_is_named_and_waits_for_nothing(what, make, word, store):
+    good = good_rows(store)
+    (store / "index.sqlite").unlink()
+    make(store)
+    r = cli(*RUN, "--store", str(store), timeout=120)
+    assert r.returncode == 0, r.stderr
+    said = warnings(r.stderr)
+    assert len(said) == 1 and word in said[0] and str(store) in said[0], r.stderr
+    assert len(good_rows(store)) == len(good) + 1
+    if (store / "index.sqlite").is_file():
+        assert indexed(store) == good_rows(store)
+
 # --- a nearly full disk --------------------------------------------------------------------------
 @contextlib.contextmanager
 def tmpfs(path: Path, size: str):

@@ -93,8 +93,11 @@ def _parse(raw: bytes) -> tuple[dict | None, str | None]:
 def read_rows(path: Path, *needles: str) -> tuple[list[tuple[int, dict]], list[str]]:
     """The rows of one JSONL file as (line index from 0, row), and its bad lines as
     'name line N: why' (N from 1). needles: only the lines holding each of them are parsed."""
+    path = Path(path)
+    if not path.is_file():  # a folder, a FIFO (reading it would wait for ever), a device
+        return [], [f"{path.name}: not a regular file"]
     try:
-        data = Path(path).read_bytes()
+        data = path.read_bytes()
     except OSError as e:
         return [], [f"{path.name}: {e.strerror}"]
     marks = [n.encode() for n in needles]
@@ -189,9 +192,9 @@ class Store:
                 p.unlink(missing_ok=True)
             except OSError:
                 pass
+        then = f"remove {self.db} to have it rebuilt" if self.db.exists() else "the next command rebuilds it"
         print(f"partival: warning: the results store {self.root}: its index cannot be written ({why}); "
-              "the rows are kept in its JSONL files and the next command rebuilds the index",
-              file=sys.stderr, flush=True)
+              f"the rows are kept in its JSONL files; {then}", file=sys.stderr, flush=True)
         self._memory = sqlite3.connect(":memory:")
         self._memory.execute(SCHEMA)
         self._fill(self._memory)
