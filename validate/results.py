@@ -2,7 +2,8 @@
 
 Each line is one row (a `run` result, a convergence study, a work-precision point or a
 stability scan) with `run_id`, `kind` and `started` added. The SQLite index is a cache: it
-is rebuilt from the JSONL files whenever it is missing or has no table (a build cut short).
+is rebuilt from the JSONL files whenever it is missing, or has no table or no rows (a build
+cut short, an old full disk).
 A line that cannot be read (torn, not UTF-8, not JSON, a foreign object) is left out with one
 warning naming its file and line; every good row is kept. Where the index cannot be written
 (a full disk) the command answers from an index in memory and removes the one on disk, so the
