@@ -325,6 +325,8 @@ FOLDERS = [
     (REPORT + ["--store", "{ro}/s"], "--store", "Read-only file system"),
     (RUN + ["--store", ""], "--store", "empty path"),
     (RUN + ["--store", "{ro}"], "--store", "Read-only file system"),
+    (RUN + ["--store", "/dev/null"], "--store", "not a folder"),
+    (RUN + ["--store", "{tmp}/" + "x" * 300], "--store", "File name too long"),
     (["converge", "mass_spring.harmonic", "--store", ""], "--store", "empty path"),
     (["stability", "mass_spring.chain", "--store", ""], "--store", "empty path"),
     (["workprecision", "mass_spring.harmonic", "--store", ""], "--store", "empty path"),
