@@ -164,6 +164,24 @@ def test_the_report_readers_skip_bad_lines(store, capsys):
     assert len(said) == 2 and "stab.jsonl line 1" in said[0] and "cost.jsonl line 1" in said[1], said
 
 
+
+@pytest.mark.parametrize("prev,row,said", [
+    (dict(kind="convergence", observed_order=None), dict(kind="convergence", observed_order=2.0), "order n/a -> 2.000"),
+    (dict(kind="run", status="pass", checks="x"), dict(kind="run", status="pass", checks=[]), "unchanged"),
+    (dict(kind="run", status="fail", checks=[dict(error="big")]), dict(kind="run", status="pass", checks=[dict(error=0.1)]),
+     "fail -> pass"),
+    (dict(kind="stability", measured="0.3"), dict(kind="stability", measured=0.31), ""),
+])
+def test_the_change_column_takes_a_null_or_foreign_previous_value(prev, row, said):
+    """A convergence study with no finite order is stored with observed_order null (the next
+    report's change column was a TypeError); a foreign value is shown as nothing."""
+    from validate.report import _change
+
+    class Previous:
+        def previous(self, row, run_id):
+            return prev
+    assert _change(Previous(), row, "run") == said
+
 def test_every_bad_line_in_one_warning(store):
     for _, spoil, _ in SPOILED:
         _spoil(store, spoil)
