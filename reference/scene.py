@@ -38,7 +38,7 @@ EXPECT = {
     "quantity": Field("str", doc="observable name"),
     "label": Field("str", "", "display label; default the quantity"),
     "set": Field("table", {}, "dotted overrides for the run this check reads"),
-    "expected": Field("value", None, "a number, or 'analytic:<name>'"),
+    "expected": Field("value", None, "a number, 'analytic:<name>' or 'engine:<name>'", ("analytic:", "engine:")),
     "rtol": Field("float", None, "relative tolerance", low=0.0, low_inclusive=True),
     "atol": Field("float", None, "absolute tolerance", low=0.0, low_inclusive=True),
     "max": Field("float", None, "upper bound: passes when observed <= max"),
@@ -74,7 +74,8 @@ SERIES = {"label": Field("str", doc="curve label"), "set": Field("table", {}, "d
 STABILITY = {
     "name": Field("str", "", "label"),
     "parameter": Field("str", "time.dt", "dotted key scanned"),
-    "theory": Field("value", "preflight", "'preflight', 'analytic:<name>' or a number"),
+    "theory": Field("value", "preflight", "'preflight', 'analytic:<name>' or a number (of the parameter's unit)",
+                    ("preflight", "analytic:"), low=0.0),
     "bracket": Field("floats", [0.5, 1.5], "scan interval as multiples of the theory", low=0.0),
     "rtol": Field("float", 1e-3, "bisection resolution, relative", low=0.0),
     "criterion": Field("str", doc="observable; the run is stable when it is <= threshold"),
@@ -310,9 +311,6 @@ def _expect(raw, path, i) -> dict:
                          ("expected", "max", "min"))
     if e["expected"] is not None and e["rtol"] is None and e["atol"] is None:
         raise SceneError(path, f"expect.{i}", "an expected value needs rtol or atol", ("rtol", "atol"))
-    if isinstance(e["expected"], str) and not e["expected"].startswith(("analytic:", "engine:")):
-        raise SceneError(path, f"expect.{i}.expected", f"unknown reference {e['expected']!r}",
-                         ("<number>", "analytic:<name>", "engine:<name>"))
     e["label"] = e["label"] or e["quantity"]
     return e
 

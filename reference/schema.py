@@ -43,7 +43,10 @@ class Field:
     """One key of a scene table.
 
     kind: one of _TYPES; default: REQUIRED or a value; doc: meaning with units;
-    choices: allowed values; low/high: bounds, strict unless *_inclusive.
+    choices: allowed values (for "value": the allowed words, "analytic:" meaning "analytic:<name>");
+    low/high: bounds, strict unless *_inclusive, also on each item of a list and on the number
+    of a "value"; item: for "tables", the schema each table is checked against.
+    A number is always finite: nan and inf are refused for every kind.
     """
 
     kind: str
@@ -54,14 +57,15 @@ class Field:
     high: float | None = None
     low_inclusive: bool = False
     high_inclusive: bool = True
+    item: dict | None = None  # "tables": the schema of each table in the list
 
     def describe(self) -> str:
-        bits = [_TYPES[self.kind]]
+        bits = [_TYPES[self.kind] if self.kind != "value" else "a number"]
         if self.low is not None:
             bits.append(f"{'>=' if self.low_inclusive else '>'} {self.low:g}")
         if self.high is not None:
             bits.append(f"{'<=' if self.high_inclusive else '<'} {self.high:g}")
-        return " ".join(bits)
+        return " ".join(bits + (["or a string"] if self.kind == "value" else []))
 
 
 def positive(doc: str, default=REQUIRED) -> Field:
@@ -78,9 +82,13 @@ def _is_number(v) -> bool:
 
 def _coerce(field: Field, value, path, key):
     kind = field.kind
-    bad = SceneError(path, key, f"expected {field.describe()}, got {value!r}", field.choices)
+    shown = field.choices if kind != "value" else (
+        "<number>", *(c + "<name>" if c.endswith(":") else c for c in field.choices))
+    bad = SceneError(path, key, f"expected {field.describe()}, got {value!r}", shown)
+    if _is_number(value) and not math.isfinite(value):  # nan and inf: never a scene value
+        raise SceneError(path, key, f"expected a finite number ({field.describe()}), got {value!r}", shown)
     if kind == "float":
-        if not _is_number(value) or not math.isfinite(value):
+        if not _is_number(value):
             raise bad
         value = float(value)
     elif kind == "int":
@@ -96,22 +104,33 @@ def _coerce(field: Field, value, path, key):
         item = {"floats": "float", "ints": "int", "strs": "str"}[kind]
         if not isinstance(value, list) or not value:
             raise bad
-        value = [_coerce(Field(item, low=field.low, low_inclusive=field.low_inclusive),
-                         v, path, f"{key}[{i}]") for i, v in enumerate(value)]
-        return value
+        one = Field(item, low=field.low, high=field.high, low_inclusive=field.low_inclusive,
+                    high_inclusive=field.high_inclusive, choices=field.choices)
+        return [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
     elif kind == "table":
         if not isinstance(value, dict):
             raise bad
+        _finite_numbers(value, path, key)
         return value
     elif kind == "tables":
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise bad
+        for i, v in enumerate(value):  # validated here, returned as written (the engine fills defaults)
+            if field.item is not None:
+                check_table(v, field.item, path, f"{key}.{i}")
+            else:
+                _finite_numbers(v, path, f"{key}.{i}")
         return value
     elif kind == "value":
         if not (_is_number(value) or isinstance(value, str)):
             raise bad
-        return float(value) if _is_number(value) else value
-    if field.choices and value not in field.choices:
+        if isinstance(value, str):
+            if field.choices and not any(value == c or (c.endswith(":") and value.startswith(c) and value != c)
+                                         for c in field.choices):
+                raise SceneError(path, key, f"unknown value {value!r}", shown)
+            return value
+        value = float(value)
+    if field.choices and kind != "value" and value not in field.choices:
         raise SceneError(path, key, f"unknown value {value!r}", field.choices)
     if _is_number(value):
         if field.low is not None and (value < field.low or (value == field.low and not field.low_inclusive)):
@@ -119,6 +138,19 @@ def _coerce(field: Field, value, path, key):
         if field.high is not None and (value > field.high or (value == field.high and not field.high_inclusive)):
             raise bad
     return value
+
+
+def _finite_numbers(value, path, key):
+    """SceneError naming the dotted key of the first nan or inf anywhere inside `value` (a free
+    table such as the dotted overrides of `set`, whose keys the schema checks elsewhere)."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _finite_numbers(v, path, f"{key}.{k}")
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _finite_numbers(v, path, f"{key}[{i}]")
+    elif _is_number(value) and not math.isfinite(value):
+        raise SceneError(path, key, f"expected a finite number, got {value!r}")
 
 
 def check_table(raw, fields: dict[str, Field], path, where: str) -> dict:

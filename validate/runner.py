@@ -211,7 +211,12 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
             for m in ("steps", "setup_s", "run_s"):
                 if m in part["metrics"]:
                     row["metrics"][m] = row["metrics"].get(m, 0) + part["metrics"][m]
-            for c in part["checks"]:
+            for c in part["checks"]:  # a check's non-finite values, named in the row (README)
+                bad = [f"checks.{len(row['checks'])}.{x}" for x in c.get("nonfinite", ())]
+                bad += [f"metrics.{c['quantity']}: {x.partition(': ')[2]}" for x in c.get("nonfinite", ())
+                        if x.startswith("observed:")]
+                if bad:
+                    row["nonfinite"] = row.get("nonfinite", []) + bad
                 row["checks"].append(c)
             row["metrics"].update({k: v for k, v in part["metrics"].items() if k not in ("steps", "setup_s", "run_s")})
             if "failed" in part:

@@ -21,6 +21,7 @@ from .. import effects as fx
 from ..integrators import INTEGRATORS
 from ..schema import Field, nonnegative, positive
 from ..trajectory import Trajectory
+from .system import PARTICLE
 
 METHOD = fx.method(
     "dem", "Discrete elements: contact laws, sorting, pouring", chapter="10.2.1-10.2.5",
@@ -30,7 +31,7 @@ METHOD = fx.method(
             "layout": Field("str", "particles", "particles: listed in `particles`; pour: a "
                             "jittered column dropped under gravity (10.2.4); body: a lattice cut to "
                             "a ball or block (10.2.4), one body", ("particles", "pour", "body")),
-            "particles": Field("tables", [], "[{x = [3], v = [3], radius?, density?}], m, m/s"),
+            "particles": Field("tables", [], item=PARTICLE, doc="[{x = [3], v = [3], radius?, density?}], m, m/s"),
             "radius": positive("default sphere radius R, m", 0.5),
             "density": positive("default density rho, kg/m^3", 1.0),
             "box_lo": Field("floats", [-1e3, -1e3, -1e3], "box lower corner, m"),

@@ -182,7 +182,7 @@ WALL = {"axis": Field("str", doc="axis normal to the plane", choices=AXES),
 
 
 @fx.term(M, "wall", "plane", stage="wall", needs=("contact",),
-         params={"planes": Field("tables", doc="[{axis, position, side}]: rigid plane walls")})
+         params={"planes": Field("tables", item=WALL, doc="[{axis, position, side}]: rigid plane walls")})
 def planes(p, system):
     """Rigid axis-aligned planes: overlap delta = R - s (x_axis - position), s = +1 for a lo
     wall; contact normal s e_axis; the contact laws apply with m* = m, R* = R (LAMMPS

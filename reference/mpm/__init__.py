@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from .bodies import check_bodies, count, seed
+from .bodies import BODY, check_bodies, count, seed
 from .grid import K, Grid
 from ..integrators import n_samples, sample_steps
 from ..preflight import Limit, Resources, steps_of
@@ -40,7 +40,7 @@ METHOD = fx.method(
             "dx": positive("grid spacing dx, m"),
             "shape": Field("str", "linear", "shape functions", tuple(K)),
             "ppc": Field("int", 2, "material points per cell and axis", low=1, low_inclusive=True),
-            "bodies": Field("tables", doc="bodies: kind = box (lo, hi) or disk (centre, radius), velocity"),
+            "bodies": Field("tables", item=BODY, doc="bodies: kind = box (lo, hi) or disk (centre, radius), velocity"),
         },
         "initial": {
             "velocity": Field("str", "bodies", "initial velocity: each body's own, or the first "
@@ -55,7 +55,7 @@ METHOD = fx.method(
             "transfer": Field("str", "flip", "particle-grid transfer", TRANSFERS),
             "flip_ratio": Field("float", None, "FLIP fraction a of the PIC/FLIP blend (transfer = flip; "
                                 "default 1)", low=0.0, low_inclusive=True, high=1.0),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (cfl times the CFL bound)"),
+            "dt": Field("value", "auto", "time step, s, or 'auto' (cfl times the CFL bound)", ("auto",), low=0.0),
             "cfl": Field("float", 0.5, "auto dt as a fraction of the CFL bound", low=0.0, high=1.0),
             "t_end": positive("end time, s"),
             "samples": Field("int", 50, "sample intervals", low=0, low_inclusive=False),

@@ -58,7 +58,7 @@ METHOD = fx.method(
         },
         "time": {
             "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)"),
+            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)", ("auto",), low=0.0),
             "t_end": positive("end time, s"),
             "samples": Field("int", 20, "number of sample intervals", low=0),
             "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
