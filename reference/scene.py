@@ -18,6 +18,8 @@ the raw TOML before validation, so an override is validated exactly like the fil
 from __future__ import annotations
 
 import copy
+import os
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -193,14 +195,30 @@ def parse_set(text: str) -> tuple[str, Any]:
         return key.strip(), value.strip()
 
 
+MAX_BYTES = 2**20  # a case file is a few kB; larger is not a scene (the bound of read())
+
+
 def read(path) -> dict:
-    """The raw TOML table of a case file; SceneError for an unreadable, non-UTF-8, BOM-prefixed
+    """The raw TOML table of a case file; SceneError for an unreadable, non-regular (a device,
+    FIFO or folder: checked before reading), oversized (> MAX_BYTES), non-UTF-8, BOM-prefixed
     or malformed file."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        with open(path, "rb", opener=lambda p, flags: os.open(p, flags | os.O_NONBLOCK)) as f:
+            info = os.fstat(f.fileno())  # of the file opened: no swap between a check and the read
+            if not stat.S_ISREG(info.st_mode):
+                raise SceneError(path, "", "not a regular file (a device, FIFO or folder): a case "
+                                 "file is a TOML file")
+            if info.st_size > MAX_BYTES:
+                raise SceneError(path, "", f"{info.st_size} bytes, above the {MAX_BYTES} bytes a case "
+                                 "file may have (reference.scene.MAX_BYTES)")
+            data = f.read(MAX_BYTES + 1)
+    except IsADirectoryError:
+        raise SceneError(path, "", "not a regular file (a folder): a case file is a TOML file") from None
     except OSError as e:
         raise SceneError(path, "", f"cannot read the case file ({e.strerror})") from None
+    if len(data) > MAX_BYTES:  # it grew after the check
+        raise SceneError(path, "", f"above the {MAX_BYTES} bytes a case file may have")
     if data.startswith(b"\xef\xbb\xbf"):
         raise SceneError(path, "", "the file starts with a UTF-8 byte-order mark, which TOML does not "
                          "allow: save it as UTF-8 without a BOM")
@@ -222,15 +240,60 @@ def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Sc
     whether or not it is applied."""
     raw = read(path)
     scene = from_dict(raw, str(path))
+    if sets:  # the file as the user changed it: its [quick] table too is checked below
+        scene = from_dict(apply_overrides(raw, sets, path, "--set"), str(path), scene.id)
     try:
         fast = scene.quick_mode()  # a typo in [quick] is an error even without --quick
     except SceneError as e:
         raise SceneError(path, f"quick.{e.key}", f"in the [quick] table: {e.message}", e.choices) from None
-    if quick:
-        raw = thaw(fast.raw)
-    if sets:
-        raw = apply_overrides(raw, sets, path, "--set")
-    return from_dict(raw, str(path), scene.id) if (quick or sets) else scene
+    out = scene
+    if quick:  # --set wins over [quick]
+        out = from_dict(apply_overrides(thaw(fast.raw), sets, path, "--set"), str(path), scene.id) if sets else fast
+    check_overrides(out)
+    if not quick:
+        try:
+            check_overrides(fast)
+        except SceneError as e:
+            raise SceneError(path, e.key, f"in the [quick] mode: {e.message}", e.choices) from None
+    return out
+
+
+def check_overrides(scene: Scene):
+    """Validate, by the scene's schema, every scene that an override table or a sweep will make:
+    each `set` and `against_set` of a check or a study, each value of a convergence or
+    work-precision sweep (on each series), the two ends of a stability scan with a numeric
+    theory. The SceneError names the table's dotted key (expect.0.against_set.time.dt,
+    convergence.1.values[2]) and what the schema said."""
+    def apply(base, sets, where, what=None):
+        try:
+            return base.override(dict(sets))
+        except SceneError as e:
+            if what is None:  # an override table: name the key inside it
+                raise SceneError(scene.path, f"{where}.{e.key}" if e.key else where, e.message, e.choices) from None
+            raise SceneError(scene.path, where, f"{what}: {e.key}: {e.message}", e.choices) from None
+
+    def study(table, where, sweeps=()):
+        base = apply(scene, table.get("set", {}), f"{where}.set")
+        if table.get("against"):
+            apply(base, table.get("against_set", {}), f"{where}.against_set")
+        for key, values in sweeps:
+            for j, v in enumerate(values):
+                apply(base, {table["parameter"]: v}, f"{key}[{j}]", f"{table['parameter']} = {v!r}")
+        return base
+
+    for i, e in enumerate(scene.expect):
+        study(e, f"expect.{i}")
+    for i, c in enumerate(scene.convergence):
+        study(c, f"convergence.{i}", [(f"convergence.{i}.values", c["values"])])
+    wp = scene.workprecision
+    if wp:
+        study(wp, "workprecision", [("workprecision.values", wp["values"])])
+        for k, series in enumerate(wp["series"]):
+            study(dict(series, parameter=wp["parameter"]), f"workprecision.series.{k}",
+                  [("workprecision.values", wp["values"])])
+    for i, st in enumerate(scene.stability):
+        ends = [b * st["theory"] for b in st["bracket"]] if not isinstance(st["theory"], str) else []
+        study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)])
 
 
 def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:

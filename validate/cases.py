@@ -69,11 +69,15 @@ def check_names(scene):
 
     for i, e in enumerate(scene.expect):
         judged(e, f"expect.{i}")
+        for j, name in enumerate(e["engines"] or ()):  # a typo would drop the check silently
+            need(name, ENGINES, f"expect.{i}.engines[{j}]")
         _ref(e["expected"], path, f"expect.{i}.expected", need, scene.override(dict(e["set"])))
     for i, c in enumerate(scene.convergence):
         judged(c, f"convergence.{i}")
     if scene.workprecision:
         judged(scene.workprecision, "workprecision")
+        for j, name in enumerate(scene.workprecision["engines"] or ()):
+            need(name, ENGINES, f"workprecision.engines[{j}]")
     for i, s in enumerate(scene.stability):
         judged(s, f"stability.{i}", "criterion")
         if s["theory"] != "preflight":

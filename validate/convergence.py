@@ -10,12 +10,18 @@ from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
 
 
-def fit_order(values, errors) -> tuple[float, list[float]]:
-    """Least-squares slope of log(error) against log(value), and the pairwise slopes."""
-    lv, le = np.log(np.asarray(values, float)), np.log(np.asarray(errors, float))
-    slope = float(np.polyfit(lv, le, 1)[0])
-    pairwise = [float(x) for x in np.diff(le) / np.diff(lv)]
-    return slope, pairwise
+def fit_order(values, errors) -> tuple[float | None, list[float]]:
+    """Least-squares slope of log(error) against log(value) over the valid points (value and
+    error finite and > 0), and the pairwise slopes; the slope is None with fewer than two
+    distinct valid values (a line through one point is no order)."""
+    v, e = np.asarray(values, float), np.asarray(errors, float)
+    ok = np.isfinite(v) & np.isfinite(e) & (v > 0) & (e > 0)
+    with np.errstate(all="ignore"):
+        lv, le = np.log(v), np.log(e)
+        pairwise = [float(x) for x in np.diff(le) / np.diff(lv)]
+    if len(set(v[ok])) < 2:
+        return None, pairwise
+    return float(np.polyfit(lv[ok], le[ok], 1)[0]), pairwise
 
 
 def level_error(s, engine: str, study, unsafe: bool = False) -> float:
@@ -66,10 +72,16 @@ def _row(scene, engine, study, errors) -> dict:
     # negative one (rows, particles per length)
     pick = np.argmin if study["expected_order"] > 0 else np.argmax
     finest = errors[int(pick(np.asarray(study["values"])))]
-    return dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
-                parameter=study["parameter"], values=list(study["values"]), errors=errors,
-                quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
-                expected_order=study["expected_order"], tolerance=study["tolerance"],
-                finest_error=finest, max_error=study["max_error"],
-                passed=bool(abs(p - study["expected_order"]) <= study["tolerance"]
-                            and finest <= study["max_error"]))
+    row = dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
+               parameter=study["parameter"], values=list(study["values"]), errors=errors,
+               quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
+               expected_order=study["expected_order"], tolerance=study["tolerance"],
+               finest_error=finest, max_error=study["max_error"],
+               passed=bool(p is not None and np.all(np.isfinite(errors))
+                           and abs(p - study["expected_order"]) <= study["tolerance"]
+                           and finest <= study["max_error"]))
+    if p is None:
+        row["reason"] = "no observed order: fewer than two levels with a finite error > 0"
+    elif not np.all(np.isfinite(errors)):
+        row["reason"] = "a level's error is not finite (a NaN is a divergence)"
+    return row

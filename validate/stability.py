@@ -58,9 +58,14 @@ def _study_plan(scene, engine, i, study, key):
         return dict(case=scene.id, engine=engine, name=name, status="n/a", reason=reason)
     theory = theory_of(study, base, i)
     lo, hi = (b * theory for b in study["bracket"])
-    ends = [base.override({study["parameter"]: v}) for v in (lo, hi)]
-    for s in ends:  # the bracket's ends bound what the bisection will ask for
-        check_resources(s, resources(s))
+    for k, (b, v) in enumerate(zip(study["bracket"], (lo, hi))):  # the ends bound what the bisection asks for
+        try:
+            s = base.override({study["parameter"]: v})
+            check_resources(s, resources(s))
+        except SceneError as e:  # name the keys the user set, not the derived parameter
+            raise SceneError(scene.path, f"stability.{i}.bracket[{k}]", f"the scan's end {study['parameter']} = "
+                             f"bracket[{k}] x theory = {b:g} x {theory:.6g} = {v:.6g} (stability.{i}.theory = "
+                             f"{study['theory']!r}) is refused: {e.key}: {e.message}") from None
     spec, done = thaw(study), []
 
     def task(v):

@@ -47,7 +47,9 @@ METHOD = fx.method(
                                low_inclusive=True),
             "fea_cells_ref": Field("int", 32, "FEA elements across the height of the converged reference",
                                    low=1, low_inclusive=True),
-            "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study"),
+            "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study "
+                                     "(at least 3 distinct meshes: two differences make an order)", low=1,
+                                     low_inclusive=True),
         },
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,

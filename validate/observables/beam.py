@@ -11,7 +11,7 @@ import numpy as np
 from reference import beam as rb
 from reference import lattices
 from ..analytic.beam import beam_theory
-from . import observable
+from . import Unmeasurable, observable
 
 
 def deflection_of(traj) -> float:
@@ -162,6 +162,9 @@ def _order_study(traj, scene):
     w = np.asarray(traj.fields["sweep_deflection"], float)
     h = 1.0 / cells
     diffs = np.abs(np.diff(w))  # successive differences converge at the same order, no reference needed
+    if len(diffs) < 2 or not (np.all(np.diff(cells) > 0) and np.all(np.isfinite(diffs)) and np.all(diffs > 0)):
+        raise Unmeasurable(f"fea_order needs at least 3 increasing meshes in geometry.fea_cells_sweep with "
+                           f"distinct finite deflections (two points of a fit), got cells {cells.tolist()}")
     p = float(np.polyfit(np.log(h[1:]), np.log(diffs), 1)[0])
     ratio = h[-2] / h[-1]
     finest = float(diffs[-1] / (ratio**p - 1) / abs(w[-1]))  # Richardson estimate of the finest error
