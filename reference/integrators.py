@@ -94,6 +94,34 @@ def n_samples(n_steps: int, every: int) -> int:
     return n_steps // every + 1 + (n_steps % every != 0)
 
 
+def check_sampling(scene, n_steps: float, key: str = "time.sample_every", steps_from: str = "time.t_end / time.dt"):
+    """SceneError when the sampling asks for more than the run has (n_steps steps): a
+    `time.sample_every` above n_steps keeps only the first and the last state (a check would
+    measure almost nothing), `time.samples` above it cannot be honoured (fewer samples). Called
+    by the methods' resource estimates, so every run (each sweep level too) is refused before
+    anything is built."""
+    from .schema import SceneError
+    asked = scene.time[key.partition(".")[2]]
+    if asked and asked > n_steps:
+        what = ("only the first and the last state would be sampled" if key.endswith("sample_every") else
+                f"at most {n_steps:.0f} sample intervals fit")
+        raise SceneError(scene.path, key, f"{key} = {asked} exceeds the run's {n_steps:.0f} steps ({steps_from}): "
+                         f"{what}; lower {key} or lengthen the run")
+
+
+def samples_note(scene, n_steps: int) -> list:
+    """For the methods that take a number of sample intervals (time.samples, sampled every
+    n_steps // samples steps): above the run's n_steps every step is sampled, fewer than asked.
+    A scan of dt meets this by design (one samples value for every probe), so it is said in the
+    run's notes (a pre-flight warning), not refused."""
+    from .preflight import Limit
+    asked = scene.time["samples"]
+    if asked <= n_steps:
+        return []
+    return [Limit("time.samples", asked, n_steps, f"time.samples = {asked} exceeds the run's {n_steps} steps: "
+                  f"every step is sampled ({n_steps + 1} states, not {asked + 1})", refuse=False)]
+
+
 def run(c: Carry, accel, h: float, n_steps: int, integrator: str, *, sample=None, every: int = 1,
         guard=None, check_every: int = 16, offset: int = 0):
     """The one stepping loop: advance the carry `c` by n_steps of `integrator`.

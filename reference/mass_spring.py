@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 
 from . import effects as fx
-from .integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, integrate, n_samples
+from .integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, n_samples
 from .preflight import Limit, Resources, steps_of
 from .schema import Field, positive
 from .trajectory import Trajectory
@@ -233,6 +233,7 @@ def resources(scene) -> Resources:
     """Samples of x and v (S, N, 1) and the energy, the chain's arrays (about 12 per mass)."""
     n, tm = scene.geometry["n"], scene.time
     steps = steps_of(tm["t_end"], tm["dt"])
+    check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     keys = ("time.dt", "time.t_end", "time.sample_every")
     return Resources(8.0 * (2 * samples * n + samples + 12 * n), steps,

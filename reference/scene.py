@@ -158,6 +158,9 @@ def apply_overrides(raw, sets: Mapping[str, Any], path, origin="set") -> dict:
     raw = copy.deepcopy(thaw(raw))
     for dotted, value in sets.items():
         parts = str(dotted).split(".")
+        if not all(parts):
+            raise SceneError(path, repr(str(dotted)), f"{origin} override: the dotted key is empty or has an "
+                             "empty part", sorted(TOP))
         node, walked = raw, []
         for i, part in enumerate(parts):
             last = i == len(parts) - 1
@@ -189,6 +192,9 @@ def parse_set(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise SceneError("--set", text, "expected dotted.key=value")
     key, value = text.split("=", 1)
+    if not all(part.strip() for part in key.split(".")):
+        raise SceneError("--set", text, f"the dotted key {key.strip()!r} is empty or has an empty part: "
+                         "expected dotted.key=value, e.g. time.dt=0.01", sorted(TOP))
     try:
         return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:

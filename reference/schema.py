@@ -60,12 +60,13 @@ class Field:
     item: dict | None = None  # "tables": the schema of each table in the list
 
     def describe(self) -> str:
-        bits = [_TYPES[self.kind] if self.kind != "value" else "a number"]
+        bounds = []
         if self.low is not None:
-            bits.append(f"{'>=' if self.low_inclusive else '>'} {self.low:g}")
+            bounds.append(f"{'>=' if self.low_inclusive else '>'} {self.low:g}")
         if self.high is not None:
-            bits.append(f"{'<=' if self.high_inclusive else '<'} {self.high:g}")
-        return " ".join(bits + (["or a string"] if self.kind == "value" else []))
+            bounds.append(f"{'<=' if self.high_inclusive else '<'} {self.high:g}")
+        bits = [_TYPES[self.kind] if self.kind != "value" else "a number", " and ".join(bounds)]
+        return " ".join(b for b in bits + (["or a string"] if self.kind == "value" else []) if b)
 
 
 def positive(doc: str, default=REQUIRED) -> Field:

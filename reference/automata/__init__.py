@@ -30,6 +30,7 @@ import time as _time
 import numpy as np
 
 from .. import effects as fx
+from ..integrators import check_sampling
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
 from ..trajectory import Trajectory
@@ -188,9 +189,14 @@ def place(scene, shape, pat):
     y = (shape[0] - h) // 2 if ini["y"] < 0 else ini["y"]
     x = (shape[1] - w) // 2 if ini["x"] < 0 else ini["x"]
     if y + h > shape[0] or x + w > shape[1] or y < 0 or x < 0:
-        raise SceneError(path, "geometry.nx" if x + w > shape[1] or x < 0 else "geometry.ny",
+        # blame the position when the user set it and the pattern would fit elsewhere
+        wide = x + w > shape[1] or x < 0
+        axis, size, at, room = ("x", "nx", ini["x"], shape[1] - w) if wide else ("y", "ny", ini["y"], shape[0] - h)
+        moved = at >= 0 and room >= 0
+        raise SceneError(path, f"initial.{axis}" if moved else f"geometry.{size}",
                          f"the pattern ({h} rows x {w} columns at row {y}, column {x}) does not fit the "
-                         f"{shape[0]} x {shape[1]} lattice")
+                         f"{shape[0]} x {shape[1]} lattice" + (f": initial.{axis} must be -1 (centred) or "
+                                                                f"0 to {room}" if moved else ""))
     out = np.zeros(shape, np.uint8)
     out[y:y + h, x:x + w] = pat
     return out
@@ -367,6 +373,7 @@ def resources(scene) -> Resources:
         return Resources(12.0 * 2.0 ** min(n, 64) * n, 1, ("geometry.nx", "geometry.ny"),
                          f"every state of a {g['ny']} x {g['nx']} torus", ("time.steps",))
     per = 12.0 if tm["implementation"] == "lut" else 1.0 + 0.25 * (nx + 128) / nx
+    check_sampling(scene, tm["steps"], steps_from="time.steps")
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")

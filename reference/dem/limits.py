@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..integrators import EQUATION, STABLE_H_OMEGA, n_samples
+from ..integrators import EQUATION, STABLE_H_OMEGA, check_sampling, n_samples
 from ..preflight import Limit, Resources, steps_of
 from .model import built_terms, part
 from .system import System
@@ -166,6 +166,7 @@ def resources(scene) -> Resources:
     per particle); steps t_end / dt."""
     n, tm = count(scene), scene.time
     steps = steps_of(tm["t_end"], tm["dt"])
+    check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     size_key = {"particles": "geometry.particles", "pour": "geometry.n", "body": "geometry.size"}
     key = size_key[scene.geometry["layout"]]

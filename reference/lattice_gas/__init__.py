@@ -37,7 +37,7 @@ from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .bits import nblocks, word_counters
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
-from ..integrators import sample_steps
+from ..integrators import check_sampling, sample_steps
 from ..trajectory import Trajectory
 
 METHOD = fx.method(
@@ -355,12 +355,18 @@ def resources(scene) -> Resources:
     g, tm = scene.geometry, scene.time
     nbits = 4 if g["lattice"] == "square" else 6 + g["rest_particles"]
     sites = float(g["nx"]) * g["ny"]
+    check_sampling(scene, tm["steps"], steps_from="time.steps")
     samples = tm["steps"] // tm["sample_every"] + 2
     per_sample = 8.0 * (3 + 2 * nbits) * g["ny"] * tm["ensemble"]
     lattice, kept = sites * (16 * nbits + 40), samples * per_sample
-    keys = ("geometry.nx", "geometry.ny", "time.steps", "time.sample_every")
-    return Resources(lattice + kept, tm["steps"] * tm["ensemble"], keys if lattice >= kept else keys[2:] + keys[:2],
-                     f"{sites:.3g} sites, {samples:.3g} samples", step_keys=("time.steps", "time.ensemble"))
+    # blame the factor further from an ordinary run (about 100 members, 100 samples, 1e4 steps)
+    many = tm["ensemble"] >= samples
+    kept_keys = ("time.ensemble", "time.steps", "time.sample_every") if many else (
+        "time.steps", "time.sample_every", "time.ensemble")
+    keys = ("geometry.nx", "geometry.ny") + kept_keys if lattice >= kept else kept_keys + ("geometry.nx", "geometry.ny")
+    step_keys = ("time.ensemble", "time.steps") if tm["ensemble"] / 100 > tm["steps"] / 1e4 else ("time.steps", "time.ensemble")
+    return Resources(lattice + kept, tm["steps"] * tm["ensemble"], keys,
+                     f"{sites:.3g} sites, {samples:.3g} samples, {tm['ensemble']} ensemble members", step_keys=step_keys)
 
 
 def preflight(scene) -> list[Limit]:

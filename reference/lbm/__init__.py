@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import pressure as lbm_pressure, terms  # noqa: F401 (terms: registers the effect models)
+from ..integrators import check_sampling
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -295,6 +296,7 @@ def resources(scene) -> Resources:
     tau = scene.effects["collision"].params["tau"] if "collision" in scene.effects else 1.0
     nu = CS2 * abs(tau - 0.5) or 1.0
     steps = float(tm["steps"]) if tm["steps"] > 0 else tm["t_viscous"] * ny * ny / nu
+    check_sampling(scene, steps, steps_from="time.steps" if tm["steps"] > 0 else "time.t_viscous ny^2 / nu")
     samples = (steps // tm["sample_every"] + 2) if tm["sample_every"] else 2
     nodes = nx * ny
     return Resources(8.0 * nodes * (2 * 9 + 3 + 3 * samples), steps,

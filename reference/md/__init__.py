@@ -18,7 +18,8 @@ import numpy as np
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .forces import Model, System, fcc_lattice
 from .. import effects as fx
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, energy_guard, n_samples, sample_steps, start
+from ..integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, energy_guard, n_samples,
+                           sample_steps, start)
 from ..integrators import run as run_steps
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, nonnegative, positive
@@ -110,6 +111,7 @@ def resources(scene) -> Resources:
     g, tm = scene.geometry, scene.time
     n = 4.0 * float(g["cells"]) ** 3
     steps = steps_of(tm["t_end"], tm["dt"])
+    check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     rc = scene.effects["pair"].params["cutoff"] if "pair" in scene.effects else 0.0
     per_atom = 1.3 * 2.0 * np.pi / 3.0 * (rc + tm["skin"]) ** 3 * g["density"] + 8

@@ -24,7 +24,7 @@ from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .bodies import BODY, check_bodies, count, seed
 from .grid import K, Grid
-from ..integrators import n_samples, sample_steps
+from ..integrators import n_samples, sample_steps, samples_note
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -56,7 +56,8 @@ METHOD = fx.method(
             "flip_ratio": Field("float", None, "FLIP fraction a of the PIC/FLIP blend (transfer = flip; "
                                 "default 1)", low=0.0, low_inclusive=True, high=1.0),
             "dt": Field("value", "auto", "time step, s, or 'auto' (cfl times the CFL bound)", ("auto",), low=0.0),
-            "cfl": Field("float", 0.5, "auto dt as a fraction of the CFL bound", low=0.0, high=1.0),
+            "cfl": Field("float", 0.5, "auto dt as a fraction of the CFL bound: < 1, as the pre-flight "
+                         "limit dt < bound is strict", low=0.0, high=1.0, high_inclusive=False),
             "t_end": positive("end time, s"),
             "samples": Field("int", 50, "sample intervals", low=0, low_inclusive=False),
             "kernel": Field("str", "numba", "transfer implementation", ("numba", "numpy")),
@@ -170,7 +171,8 @@ def energies(S) -> tuple[float, float, float]:
 def resolve_dt(scene) -> float:
     dt = scene.time["dt"]
     if dt == "auto":
-        return scene.time["cfl"] * cfl_bound(scene)
+        bound = cfl_bound(scene)  # cfl < 1 (the schema) and the product stays below the bound
+        return min(scene.time["cfl"] * bound, math.nextafter(bound, 0.0))
     if not isinstance(dt, float) or dt <= 0:
         raise SceneError(scene.path, "time.dt", f"expected a positive number or 'auto', got {dt!r}")
     return dt
@@ -183,6 +185,7 @@ def preflight(scene) -> list[Limit]:
     from .limits import cfl_reason
     dt = resolve_dt(scene)
     limits = [Limit("time.dt", dt, cfl_bound(scene), cfl_reason(scene))]
+    limits += samples_note(scene, max(1, int(math.ceil(scene.time["t_end"] / dt - 1e-9))))
     damp = scene.effects.get("damping")
     if damp is not None:
         limits.append(Limit("time.dt", dt, 2.0 / damp.params["c"], f"grid damping: the explicit decay "

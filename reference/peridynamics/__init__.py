@@ -26,7 +26,7 @@ import numpy as np
 from .. import effects as fx
 from . import bonds as pb
 from .terms import AXES, critical_stretch, micromodulus
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, integrate, sample_steps
+from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, sample_steps
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from ..trajectory import Trajectory
@@ -259,6 +259,8 @@ def resources(scene) -> Resources:
     bonds = sites * 2.0 * np.pi / 3.0 * g["horizon_ratio"] ** 3
     static = tm["integrator"] == "static"
     steps = 0.0 if static else steps_of(tm["t_end"], tm["dt"])
+    if not static:
+        check_sampling(scene, steps)
     samples = 2.0 if static else steps // tm["sample_every"] + 2
     # the static solve's sparse stiffness: 9 entries per bond and direction pair
     matrix = 2 * 9 * 12.0 * bonds if static else 0.0

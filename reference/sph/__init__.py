@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, start
+from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from .geometry import build_layout, counts
@@ -233,8 +233,10 @@ def preflight(scene) -> list[Limit]:
             raise SceneError(scene.path, f"effects.{name}", f"model {eff.model!r} has no compiled pair "
                              "loop; run it with time.kernel = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
+    # an auto dt is shrunk to fit the samples; a given one is kept (simulate)
+    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, max(1, math.ceil(scene.time["t_end"] / dt - 1e-9)))
     return [Limit("time.dt", dt, bound, f"{_reason(scene, k)}: bound {bound:.4g} s")
-            for k, bound in limits(scene).items()]
+            for k, bound in limits(scene).items()] + fewer
 
 
 def resources(scene) -> Resources:
@@ -257,8 +259,10 @@ def resources(scene) -> Resources:
     dt = resolve_dt(scene)
     steps = steps_of(tm["t_end"], dt)
     samples = tm["samples"] + 2
-    return Resources(pair_bytes + 8.0 * (40 * (nf + nw) + 6 * nf * samples), steps,
-                     ("geometry.dx", "geometry.width", "geometry.height", "time.samples"),
+    size_keys = ("geometry.dx", "geometry.width", "geometry.height", "time.samples")
+    if g["wall_layers"] and nw > nf:  # the walls the user asked for dominate
+        size_keys = ("geometry.wall_layers",) + size_keys
+    return Resources(pair_bytes + 8.0 * (40 * (nf + nw) + 6 * nf * samples), steps, size_keys,
                      f"{nf + nw:.3g} particles, {pairs:.3g} pairs", step_keys=("time.dt", "time.t_end"))
 
 
