@@ -114,5 +114,5 @@ def load_all():
 
 def field_doc(key: str, f: Field) -> str:
     default = "required" if f.default is REQUIRED else f"default {f.default!r}"
-    choices = f"; one of {', '.join(map(str, f.choices))}" if f.choices else ""
+    choices = f"; one of {', '.join(map(str, f.valid()))}" if f.choices else ""
     return f"`{key}` ({f.describe()}, {default}{choices}): {f.doc}"

@@ -59,6 +59,12 @@ class Field:
     high_inclusive: bool = True
     item: dict | None = None  # "tables": the schema of each table in the list
 
+    def valid(self) -> tuple:
+        """The choices as an error message lists them ("value": <number> and the words)."""
+        if self.kind != "value":
+            return self.choices
+        return ("<number>", *(c + "<name>" if c.endswith(":") else c for c in self.choices))
+
     def describe(self) -> str:
         bounds = []
         if self.low is not None:
@@ -83,8 +89,7 @@ def _is_number(v) -> bool:
 
 def _coerce(field: Field, value, path, key):
     kind = field.kind
-    shown = field.choices if kind != "value" else (
-        "<number>", *(c + "<name>" if c.endswith(":") else c for c in field.choices))
+    shown = field.valid()
     bad = SceneError(path, key, f"expected {field.describe()}, got {value!r}", shown)
     if _is_number(value) and not math.isfinite(value):  # nan and inf: never a scene value
         raise SceneError(path, key, f"expected a finite number ({field.describe()}), got {value!r}", shown)
