@@ -280,8 +280,10 @@ def check_overrides(scene: Scene):
 
     def study(table, where, sweeps=()):
         base = apply(scene, table.get("set", {}), f"{where}.set")
-        if table.get("against"):
-            apply(base, table.get("against_set", {}), f"{where}.against_set")
+        if table.get("against_set") and not table.get("against"):
+            raise SceneError(scene.path, f"{where}.against_set", "overrides for the run of `against`, but the "
+                             "table names no `against` engine: nothing would read them")
+        apply(base, table.get("against_set", {}), f"{where}.against_set")
         for key, values in sweeps:
             for j, v in enumerate(values):
                 apply(base, {table["parameter"]: v}, f"{key}[{j}]", f"{table['parameter']} = {v!r}")
@@ -298,8 +300,30 @@ def check_overrides(scene: Scene):
             study(dict(series, parameter=wp["parameter"]), f"workprecision.series.{k}",
                   [("workprecision.values", wp["values"])])
     for i, st in enumerate(scene.stability):
-        ends = [b * st["theory"] for b in st["bracket"]] if not isinstance(st["theory"], str) else []
-        study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)])
+        base = study(st, f"stability.{i}")
+        if isinstance(st["theory"], str):  # the ends are known when it runs: the key must exist
+            if not _has_value(base, st["parameter"]):
+                raise SceneError(scene.path, f"stability.{i}.parameter", f"{st['parameter']!r} names no "
+                                 "value of the scene (a dotted key such as time.dt)")
+        else:
+            study(st, f"stability.{i}", [(f"stability.{i}.bracket", [b * st["theory"] for b in st["bracket"]])])
+
+
+def _has_value(scene: Scene, dotted: str) -> bool:
+    """Whether a dotted key names a value of the validated scene (defaults filled)."""
+    head, _, rest = dotted.partition(".")
+    node: Any = {name: dict(spec.params, model=spec.model) for name, spec in scene.effects.items()} \
+        if head == "effects" else getattr(scene, head, None) if head in ("geometry", "initial", "time") else None
+    if node is None or not rest:
+        return False
+    for part in rest.split("."):
+        if isinstance(node, Mapping) and part in node:
+            node = node[part]
+        elif isinstance(node, (list, tuple)) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return False
+    return not isinstance(node, Mapping)  # a value (None too: a key left at its default None)
 
 
 def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:

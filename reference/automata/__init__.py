@@ -65,9 +65,9 @@ METHOD = fx.method(
             "y": Field("int", -1, "row of the pattern's top edge (-1: centred)", low=-1,
                        low_inclusive=True),
             "a": Field("ints", [1], "interaction gate: the bits of input stream A, one per slot",
-                       low=0, low_inclusive=True),
+                       low=0, low_inclusive=True, high=1),
             "b": Field("ints", [1], "interaction gate: the bits of input stream B", low=0,
-                       low_inclusive=True),
+                       low_inclusive=True, high=1),
             "spacing": Field("int", 16, "interaction gate: steps between the balls of a stream "
                              "(even)", low=8, low_inclusive=True),
         },

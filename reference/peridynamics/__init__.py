@@ -38,7 +38,8 @@ METHOD = fx.method(
         "geometry": {
             "spacing": positive("lattice spacing a, m"),
             "size": Field("floats", doc="box lengths [Lx, Ly, Lz], m; sites per axis round(L/a)", low=0.0),
-            "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)"),
+            "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)", low=0,
+                           low_inclusive=True),
             "horizon_ratio": positive("horizon delta / a (m = 3.015 is the LAMMPS example)", 3.015),
             "density": positive("mass density rho, kg/m^3"),
             "periodic": Field("str", "", "periodic axes, e.g. 'x' or 'xyz'"),
