@@ -87,11 +87,20 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _finite(v) -> bool:
+    """A number a float can hold: not nan or inf, not an integer beyond float range (TOML's
+    integers have no bound here)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _coerce(field: Field, value, path, key):
     kind = field.kind
     shown = field.valid()
     bad = SceneError(path, key, f"expected {field.describe()}, got {value!r}", shown)
-    if _is_number(value) and not math.isfinite(value):  # nan and inf: never a scene value
+    if _is_number(value) and not _finite(value):  # nan, inf, 1e400 as an integer: never a scene value
         raise SceneError(path, key, f"expected a finite number ({field.describe()}), got {value!r}", shown)
     if kind == "float":
         if not _is_number(value):
@@ -155,7 +164,7 @@ def _finite_numbers(value, path, key):
     elif isinstance(value, list):
         for i, v in enumerate(value):
             _finite_numbers(v, path, f"{key}[{i}]")
-    elif _is_number(value) and not math.isfinite(value):
+    elif _is_number(value) and not _finite(value):
         raise SceneError(path, key, f"expected a finite number, got {value!r}")
 
 

@@ -73,6 +73,8 @@ ROWS = [
     (["stability", "mass_spring.chain", "--set", "stability.0.theory=nan"], 2, "stability.0.theory", "finite"),
     (["stability", "mass_spring.chain", "--set", "stability.0.theory=inf"], 2, "stability.0.theory", "finite"),
     (["run", "mass_spring.harmonic", "--set", "time.dt=nan"], 2, "time.dt", "finite"),
+    (["run", "mpm.bar", "--set", "time.dt=1" + "0" * 400], 2, "time.dt", "finite"),  # an integer beyond float
+    (["run", "mass_spring.harmonic", "--set", "geometry.n=1" + "0" * 400], 2, "geometry.n", "finite"),
     (["run", "mass_spring.harmonic", "--set", 'expect.0.set={"time.t_end"=nan}'], 2, "expect.0.set.time.t_end", "finite"),
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.values=[0.01, nan]"], 2,
      "convergence.0.values[1]", "finite"),
