@@ -299,14 +299,12 @@ def check_overrides(scene: Scene):
         for k, series in enumerate(wp["series"]):
             study(dict(series, parameter=wp["parameter"]), f"workprecision.series.{k}",
                   [("workprecision.values", wp["values"])])
-    for i, st in enumerate(scene.stability):
-        base = study(st, f"stability.{i}")
-        if isinstance(st["theory"], str):  # the ends are known when it runs: the key must exist
-            if not _has_value(base, st["parameter"]):
-                raise SceneError(scene.path, f"stability.{i}.parameter", f"{st['parameter']!r} names no "
-                                 "value of the scene (a dotted key such as time.dt)")
-        else:
-            study(st, f"stability.{i}", [(f"stability.{i}.bracket", [b * st["theory"] for b in st["bracket"]])])
+    for i, st in enumerate(scene.stability):  # a 'preflight' or analytic theory is known when it runs
+        ends = [] if isinstance(st["theory"], str) else [b * st["theory"] for b in st["bracket"]]
+        base = study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)])
+        if not _has_value(base, st["parameter"]):
+            raise SceneError(scene.path, f"stability.{i}.parameter", f"{st['parameter']!r} names no value of "
+                             "the scene (a dotted key such as time.dt)")
 
 
 def _has_value(scene: Scene, dotted: str) -> bool:

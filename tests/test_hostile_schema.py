@@ -131,7 +131,7 @@ ROWS = [
 ]
 
 
-@pytest.mark.parametrize("args,code,key,word", ROWS, ids=[" ".join(a[:2] + a[-1:]) for a, *_ in ROWS])
+@pytest.mark.parametrize("args,code,key,word", ROWS, ids=[" ".join(a[:2] + [a[-1][:60]]) for a, *_ in ROWS])
 def test_refused_naming_the_key(args, code, key, word, store):
     r = cli(*args, store=store)
     out = r.stdout + r.stderr
