@@ -74,7 +74,9 @@ def test_critical_stretch_formula_from_fracture_energy():
 def test_preflight_refuses_beyond_silling_askari_and_names_it():
     s = scene()
     bound = pd.preflight(s)[0].bound
-    row = run_case(s.override({"time.dt": 1.01 * bound}), "reference")
+    # a run of several steps: at t_end = 2e-7 the 1.01 x bound step leaves fewer steps than
+    # time.sample_every = 5, which is refused first (reference.integrators.check_sampling)
+    row = run_case(s.override({"time.dt": 1.01 * bound, "time.t_end": 50 * bound}), "reference")
     assert row["status"] == "error" and row.get("bad_input"), row
     assert "Silling-Askari" in row["error"] and "time.dt" in row["error"], row["error"]
     assert run_case(s.override({"time.dt": 0.99 * bound, "time.t_end": 50 * bound}), "reference")["status"] == "pass"
