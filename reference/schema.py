@@ -140,7 +140,7 @@ def _coerce(field: Field, value, path, key):
         if not (_is_number(value) or isinstance(value, str)):
             raise bad
         if isinstance(value, str):
-            if field.choices and not any(value == c or (c.endswith(":") and value.startswith(c) and value != c)
+            if field.choices and not any(value.startswith(c) and value != c if c.endswith(":") else value == c
                                          for c in field.choices):
                 raise SceneError(path, key, f"unknown value {value!r}", shown)
             return value

@@ -71,6 +71,8 @@ ROWS = [
     (["run", "automata.oscillators", "--set", "expect.0.expected=-inf"], 2, "expect.0.expected", "finite"),
     (["run", "automata.oscillators", "--set", "expect.0.expected=bogus"], 2, "expect.0.expected", "analytic:<name>"),
     (["stability", "mass_spring.chain", "--set", "stability.0.theory=nan"], 2, "stability.0.theory", "finite"),
+    (["stability", "mass_spring.chain", "--set", "stability.0.theory=analytic:"], 2, "stability.0.theory",
+     "analytic:<name>"),
     (["stability", "mass_spring.chain", "--set", "stability.0.theory=inf"], 2, "stability.0.theory", "finite"),
     (["run", "mass_spring.harmonic", "--set", "time.dt=nan"], 2, "time.dt", "finite"),
     (["run", "mpm.bar", "--set", "time.dt=1" + "0" * 400], 2, "time.dt", "finite"),  # an integer beyond float
