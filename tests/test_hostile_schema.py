@@ -218,9 +218,9 @@ def test_check_on_a_nonfinite_reference_never_passes():
 
 def test_a_fit_needs_two_valid_points():
     from validate.convergence import fit_order
-    assert fit_order([0.1, 0.05], [1e-3, math.nan])[0] is None
-    assert fit_order([0.1, 0.05, 0.025], [0.0, 0.0, 0.0])[0] is None
-    assert fit_order([-1.0, 0.5], [1e-3, 2.5e-4])[0] is None
+    assert math.isnan(fit_order([0.1, 0.05], [1e-3, math.nan])[0])
+    assert math.isnan(fit_order([0.1, 0.05, 0.025], [0.0, 0.0, 0.0])[0])
+    assert math.isnan(fit_order([-1.0, 0.5], [1e-3, 2.5e-4])[0])
     p, _ = fit_order([0.1, 0.05, 0.025], [4e-2, 1e-2, math.nan])
     assert p == pytest.approx(2.0)
 

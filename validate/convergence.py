@@ -10,17 +10,18 @@ from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
 
 
-def fit_order(values, errors) -> tuple[float | None, list[float]]:
+def fit_order(values, errors) -> tuple[float, list[float]]:
     """Least-squares slope of log(error) against log(value) over the valid points (value and
-    error finite and > 0), and the pairwise slopes; the slope is None with fewer than two
-    distinct valid values (a line through one point is no order)."""
+    error finite and > 0), and the pairwise slopes; the slope is NaN (null in the JSON, named
+    under nonfinite) with fewer than two distinct valid values: a line through one point is
+    no order."""
     v, e = np.asarray(values, float), np.asarray(errors, float)
     ok = np.isfinite(v) & np.isfinite(e) & (v > 0) & (e > 0)
     with np.errstate(all="ignore"):
         lv, le = np.log(v), np.log(e)
         pairwise = [float(x) for x in np.diff(le) / np.diff(lv)]
     if len(set(v[ok])) < 2:
-        return None, pairwise
+        return float("nan"), pairwise
     return float(np.polyfit(lv[ok], le[ok], 1)[0]), pairwise
 
 
@@ -77,10 +78,10 @@ def _row(scene, engine, study, errors) -> dict:
                quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
                expected_order=study["expected_order"], tolerance=study["tolerance"],
                finest_error=finest, max_error=study["max_error"],
-               passed=bool(p is not None and np.all(np.isfinite(errors))
+               passed=bool(np.isfinite(p) and np.all(np.isfinite(errors))
                            and abs(p - study["expected_order"]) <= study["tolerance"]
                            and finest <= study["max_error"]))
-    if p is None:
+    if not np.isfinite(p):
         row["reason"] = "no observed order: fewer than two levels with a finite error > 0"
     elif not np.all(np.isfinite(errors)):
         row["reason"] = "a level's error is not finite (a NaN is a divergence)"
