@@ -102,7 +102,7 @@ def check_sampling(scene, n_steps: float, key: str = "time.sample_every", steps_
     anything is built."""
     from .schema import SceneError
     asked = scene.time[key.partition(".")[2]]
-    if asked and asked > n_steps:
+    if asked and n_steps > 0 and asked > n_steps:  # a run of 0 steps keeps its one state
         what = ("only the first and the last state would be sampled" if key.endswith("sample_every") else
                 f"at most {n_steps:.0f} sample intervals fit")
         raise SceneError(scene.path, key, f"{key} = {asked} exceeds the run's {n_steps:.0f} steps ({steps_from}): "

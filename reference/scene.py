@@ -199,6 +199,8 @@ def parse_set(text: str) -> tuple[str, Any]:
         return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         return key.strip(), value.strip()
+    except RecursionError:
+        raise SceneError("--set", key.strip(), "the value is nested too deeply") from None
 
 
 MAX_BYTES = 2**20  # a case file is a few kB; larger is not a scene (the bound of read())
@@ -238,6 +240,8 @@ def read(path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(path, "", f"malformed TOML: {e}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise SceneError(path, "", "arrays or inline tables nested too deeply for a scene") from None
 
 
 def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Scene:

@@ -130,6 +130,8 @@ ROWS = [
     (["run", "mass_spring.harmonic", "--set", "time..dt=1"], 2, "--set", "empty"),
     (["run", "mass_spring.harmonic", "--set", 'expect.0.set={""=1}'], 2, "expect.0.set", "empty"),
     (["run", "mpm.bar", "--set", "time.cfl=1.0"], 2, "time.cfl", "< 1"),
+    (["run", "mass_spring.harmonic", "--set", "geometry.n=" + "[" * 5000 + "]" * 5000], 2, "geometry.n",
+     "nested too deeply"),
 ]
 
 
@@ -173,12 +175,19 @@ def _big(tmp_path):
     return p
 
 
+def _deep(tmp_path):
+    p = tmp_path / "deep.toml"
+    p.write_text("v = " + "[" * 100000 + "]" * 100000 + "\n")  # tomllib recurses: a RecursionError
+    return p
+
+
 @pytest.mark.parametrize("make,word", [
     (lambda t: Path("/dev/zero"), "regular"),
     (_fifo, "regular"),
     (lambda t: t, "regular"),
     (_big, "bytes"),
-], ids=["dev-zero", "fifo", "folder", "oversized"])
+    (_deep, "nested too deeply"),
+], ids=["dev-zero", "fifo", "folder", "oversized", "nested"])
 def test_case_file_that_is_not_a_scene_is_refused_before_reading(make, word, tmp_path, store):
     p = make(tmp_path)
     r = cli("run", str(p), store=store, timeout=60)
@@ -242,3 +251,13 @@ def test_cfl_at_the_schema_bound_passes_preflight():
     from validate import cases
     s = cases.load("mpm.bar", {"time.cfl": math.nextafter(1.0, 0.0)})
     assert not [lim for lim in preflight(s) if lim.refuse and lim.violated]
+
+
+def test_a_run_of_zero_steps_keeps_its_one_state():
+    """time.sample_every above the step count is refused, except for a run of no steps."""
+    from reference import automata, mass_spring
+    from reference.schema import SceneError
+    from validate import cases
+    automata.resources(cases.load("automata.still_lifes", {"time.steps": 0}))
+    with pytest.raises(SceneError, match="time.sample_every = 5 exceeds the run's 4 steps"):
+        mass_spring.resources(cases.load("mass_spring.harmonic", {"time.t_end": 0.04, "time.sample_every": 5}))
