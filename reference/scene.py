@@ -348,6 +348,8 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
     wp = None
     if "workprecision" in raw:
         wp = check_table(raw["workprecision"], WORKPRECISION, path, "workprecision")
+        if not wp["series"]:  # no curve: the command would time nothing and say nothing
+            raise SceneError(path, "workprecision.series", "needs at least one series ({label, set})")
         wp["series"] = [check_table(s, SERIES, path, f"workprecision.series.{i}")
                         for i, s in enumerate(wp["series"])]
     stab = tuple(_stability(s, path, i) for i, s in enumerate(_tables(raw, "stability", path)))

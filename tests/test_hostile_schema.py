@@ -102,6 +102,8 @@ ROWS = [
     (["run", "mass_spring.harmonic", "--set", 'quick={"time.dt"=-1}'], 2, "quick.time.dt", "> 0"),
     (["workprecision", "mass_spring.harmonic", "--set", 'workprecision.series.0.set={"time.integrator"="rk9"}'],
      2, "workprecision.series.0.set.time.integrator", "velocity_verlet"),
+    (["workprecision", "mass_spring.harmonic", "--set", "workprecision.series=[]"], 2, "workprecision.series",
+     "at least one"),
     (["stability", "mass_spring.chain", "--set", 'stability.1.set={"geometry.n"=-4}'], 2,
      "stability.1.set.geometry.n", "integer"),
     (["stability", "mass_spring.chain", "--set", "stability.0.parameter=time.bogus"], 2, "stability.0.parameter",
