@@ -18,6 +18,8 @@ the raw TOML before validation, so an override is validated exactly like the fil
 from __future__ import annotations
 
 import copy
+import os
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,7 +42,7 @@ EXPECT = {
     "quantity": Field("str", doc="observable name"),
     "label": Field("str", "", "display label; default the quantity"),
     "set": Field("table", {}, "dotted overrides for the run this check reads"),
-    "expected": Field("value", None, "a number, or 'analytic:<name>'"),
+    "expected": Field("value", None, "a number, 'analytic:<name>' or 'engine:<name>'", ("analytic:", "engine:")),
     "rtol": Field("float", None, "relative tolerance", low=0.0, low_inclusive=True),
     "atol": Field("float", None, "absolute tolerance", low=0.0, low_inclusive=True),
     "max": Field("float", None, "upper bound: passes when observed <= max"),
@@ -76,7 +78,8 @@ SERIES = {"label": Field("str", doc="curve label"), "set": Field("table", {}, "d
 STABILITY = {
     "name": Field("str", "", "label"),
     "parameter": Field("str", "time.dt", "dotted key scanned"),
-    "theory": Field("value", "preflight", "'preflight', 'analytic:<name>' or a number"),
+    "theory": Field("value", "preflight", "'preflight', 'analytic:<name>' or a number (of the parameter's unit)",
+                    ("preflight", "analytic:"), low=0.0),
     "bracket": Field("floats", [0.5, 1.5], "scan interval as multiples of the theory", low=0.0),
     "rtol": Field("float", 1e-3, "bisection resolution, relative", low=0.0),
     "criterion": Field("str", doc="observable; the run is stable when it is <= threshold"),
@@ -158,6 +161,9 @@ def apply_overrides(raw, sets: Mapping[str, Any], path, origin="set") -> dict:
     raw = copy.deepcopy(thaw(raw))
     for dotted, value in sets.items():
         parts = str(dotted).split(".")
+        if not all(parts):
+            raise SceneError(path, repr(str(dotted)), f"{origin} override: the dotted key is empty or has an "
+                             "empty part", sorted(TOP))
         node, walked = raw, []
         for i, part in enumerate(parts):
             last = i == len(parts) - 1
@@ -189,20 +195,41 @@ def parse_set(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise SceneError("--set", text, "expected dotted.key=value")
     key, value = text.split("=", 1)
+    if not all(part.strip() for part in key.split(".")):
+        raise SceneError("--set", text, f"the dotted key {key.strip()!r} is empty or has an empty part: "
+                         "expected dotted.key=value, e.g. time.dt=0.01", sorted(TOP))
     try:
         return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         return key.strip(), value.strip()
+    except RecursionError:
+        raise SceneError("--set", key.strip(), "the value is nested too deeply") from None
+
+
+MAX_BYTES = 2**20  # a case file is a few kB; larger is not a scene (the bound of read())
 
 
 def read(path) -> dict:
-    """The raw TOML table of a case file; SceneError for an unreadable, non-UTF-8, BOM-prefixed
+    """The raw TOML table of a case file; SceneError for an unreadable, non-regular (a device,
+    FIFO or folder: checked before reading), oversized (> MAX_BYTES), non-UTF-8, BOM-prefixed
     or malformed file."""
     path = Path(path)
     try:
-        data = path.read_bytes()
+        with open(path, "rb", opener=lambda p, flags: os.open(p, flags | os.O_NONBLOCK)) as f:
+            info = os.fstat(f.fileno())  # of the file opened: no swap between a check and the read
+            if not stat.S_ISREG(info.st_mode):
+                raise SceneError(path, "", "not a regular file (a device, FIFO or folder): a case "
+                                 "file is a TOML file")
+            if info.st_size > MAX_BYTES:
+                raise SceneError(path, "", f"{info.st_size} bytes, above the {MAX_BYTES} bytes a case "
+                                 "file may have (reference.scene.MAX_BYTES)")
+            data = f.read(MAX_BYTES + 1)
+    except IsADirectoryError:
+        raise SceneError(path, "", "not a regular file (a folder): a case file is a TOML file") from None
     except OSError as e:
         raise SceneError(path, "", f"cannot read the case file ({e.strerror})") from None
+    if len(data) > MAX_BYTES:  # it grew after the check
+        raise SceneError(path, "", f"above the {MAX_BYTES} bytes a case file may have")
     if data.startswith(b"\xef\xbb\xbf"):
         raise SceneError(path, "", "the file starts with a UTF-8 byte-order mark, which TOML does not "
                          "allow: save it as UTF-8 without a BOM")
@@ -216,6 +243,8 @@ def read(path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(path, "", f"malformed TOML: {e}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise SceneError(path, "", "arrays or inline tables nested too deeply for a scene") from None
 
 
 def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Scene:
@@ -224,15 +253,82 @@ def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Sc
     whether or not it is applied."""
     raw = read(path)
     scene = from_dict(raw, str(path))
+    if sets:  # the file as the user changed it: its [quick] table too is checked below
+        scene = from_dict(apply_overrides(raw, sets, path, "--set"), str(path), scene.id)
     try:
         fast = scene.quick_mode()  # a typo in [quick] is an error even without --quick
     except SceneError as e:
         raise SceneError(path, f"quick.{e.key}", f"in the [quick] table: {e.message}", e.choices) from None
-    if quick:
-        raw = thaw(fast.raw)
-    if sets:
-        raw = apply_overrides(raw, sets, path, "--set")
-    return from_dict(raw, str(path), scene.id) if (quick or sets) else scene
+    out = scene
+    if quick:  # --set wins over [quick]
+        out = from_dict(apply_overrides(thaw(fast.raw), sets, path, "--set"), str(path), scene.id) if sets else fast
+    check_overrides(out)
+    if not quick:
+        try:
+            check_overrides(fast)
+        except SceneError as e:
+            raise SceneError(path, e.key, f"in the [quick] mode: {e.message}", e.choices) from None
+    return out
+
+
+def check_overrides(scene: Scene):
+    """Validate, by the scene's schema, every scene that an override table or a sweep will make:
+    each `set` and `against_set` of a check or a study, each value of a convergence or
+    work-precision sweep (on each series), the two ends of a stability scan with a numeric
+    theory. The SceneError names the table's dotted key (expect.0.against_set.time.dt,
+    convergence.1.values[2]) and what the schema said."""
+    def apply(base, sets, where, what=None):
+        try:
+            return base.override(dict(sets))
+        except SceneError as e:
+            if what is None:  # an override table: name the key inside it
+                raise SceneError(scene.path, f"{where}.{e.key}" if e.key else where, e.message, e.choices) from None
+            raise SceneError(scene.path, where, f"{what}: {e.key}: {e.message}", e.choices) from None
+
+    def study(table, where, sweeps=()):
+        base = apply(scene, table.get("set", {}), f"{where}.set")
+        if table.get("against_set") and not table.get("against"):
+            raise SceneError(scene.path, f"{where}.against_set", "overrides for the run of `against`, but the "
+                             "table names no `against` engine: nothing would read them")
+        apply(base, table.get("against_set", {}), f"{where}.against_set")
+        for key, values in sweeps:
+            for j, v in enumerate(values):
+                apply(base, {table["parameter"]: v}, f"{key}[{j}]", f"{table['parameter']} = {v!r}")
+        return base
+
+    for i, e in enumerate(scene.expect):
+        study(e, f"expect.{i}")
+    for i, c in enumerate(scene.convergence):
+        study(c, f"convergence.{i}", [(f"convergence.{i}.values", c["values"])])
+    wp = scene.workprecision
+    if wp:
+        study(wp, "workprecision", [("workprecision.values", wp["values"])])
+        for k, series in enumerate(wp["series"]):
+            study(dict(series, parameter=wp["parameter"]), f"workprecision.series.{k}",
+                  [("workprecision.values", wp["values"])])
+    for i, st in enumerate(scene.stability):  # a 'preflight' or analytic theory is known when it runs
+        ends = [] if isinstance(st["theory"], str) else [b * st["theory"] for b in st["bracket"]]
+        base = study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)])
+        if not _has_value(base, st["parameter"]):
+            raise SceneError(scene.path, f"stability.{i}.parameter", f"{st['parameter']!r} names no value of "
+                             "the scene (a dotted key such as time.dt)")
+
+
+def _has_value(scene: Scene, dotted: str) -> bool:
+    """Whether a dotted key names a value of the validated scene (defaults filled)."""
+    head, _, rest = dotted.partition(".")
+    node: Any = {name: dict(spec.params, model=spec.model) for name, spec in scene.effects.items()} \
+        if head == "effects" else getattr(scene, head, None) if head in ("geometry", "initial", "time") else None
+    if node is None or not rest:
+        return False
+    for part in rest.split("."):
+        if isinstance(node, Mapping) and part in node:
+            node = node[part]
+        elif isinstance(node, (list, tuple)) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        else:
+            return False
+    return not isinstance(node, Mapping)  # a value (None too: a key left at its default None)
 
 
 def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
@@ -255,6 +351,8 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
     wp = None
     if "workprecision" in raw:
         wp = check_table(raw["workprecision"], WORKPRECISION, path, "workprecision")
+        if not wp["series"]:  # no curve: the command would time nothing and say nothing
+            raise SceneError(path, "workprecision.series", "needs at least one series ({label, set})")
         wp["series"] = [check_table(s, SERIES, path, f"workprecision.series.{i}")
                         for i, s in enumerate(wp["series"])]
     stab = tuple(_stability(s, path, i) for i, s in enumerate(_tables(raw, "stability", path)))
@@ -314,9 +412,6 @@ def _expect(raw, path, i) -> dict:
                          ("expected", "max", "min"))
     if e["expected"] is not None and e["rtol"] is None and e["atol"] is None:
         raise SceneError(path, f"expect.{i}", "an expected value needs rtol or atol", ("rtol", "atol"))
-    if isinstance(e["expected"], str) and not e["expected"].startswith(("analytic:", "engine:")):
-        raise SceneError(path, f"expect.{i}.expected", f"unknown reference {e['expected']!r}",
-                         ("<number>", "analytic:<name>", "engine:<name>"))
     e["label"] = e["label"] or e["quantity"]
     return e
 
