@@ -117,3 +117,34 @@ def check_resources(scene, res: Resources | None):
 def steps_of(t_end: float, dt: float) -> float:
     """round(t_end / dt) as a float: no integer is built for absurd inputs."""
     return max(1.0, float(np.round(t_end / dt)))
+
+
+# --- studies: the work of many runs, estimated before the first starts ---------------------
+
+RUN_STEPS = 1e3  # the least a run costs, in steps: its setup, pre-flight and start (~0.1 s)
+
+
+def study_budget() -> float:
+    """Time steps one study (work-precision, convergence, stability scan, cost route) may take in
+    all its runs: PARTIVAL_STUDY_BUDGET or 1e9, as one run's step budget (the largest full-mode
+    study, beam.dynamics' work-precision, takes 2.4e7)."""
+    env = os.environ.get("PARTIVAL_STUDY_BUDGET", "1e9")
+    try:
+        return float(env)
+    except ValueError:
+        raise SceneError("environment", "PARTIVAL_STUDY_BUDGET", f"expected a number, got {env!r}") from None
+
+
+def study_steps(runs) -> float:
+    """Total steps of runs [(Resources or None, how many times)], each run at least RUN_STEPS."""
+    return float(sum(n * max(RUN_STEPS, res.steps if res is not None else 0.0) for res, n in runs))
+
+
+def check_study(path, keys, runs, what: str):
+    """SceneError naming keys[0] when the study's runs [(Resources or None, times)] take more
+    steps than the study budget; `what` says how the runs add up (for the message)."""
+    total, budget = study_steps(runs), study_budget()
+    if not total <= budget:  # also catches NaN and inf
+        raise SceneError(path, keys[0], f"the study takes about {total:.3g} steps ({what}), above the "
+                         f"study budget {budget:.3g} (PARTIVAL_STUDY_BUDGET); driven by {', '.join(keys)}")
+    return total

@@ -7,7 +7,7 @@ from reference.scene import thaw
 from . import adapters
 from .execute import Inline, Task, drive, value
 from .observables import observe
-from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
+from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all, vet_study
 
 
 def fit_order(values, errors) -> tuple[float, list[float]]:
@@ -34,7 +34,7 @@ def converge(scene, engine: str = "reference", unsafe: bool = False) -> list[dic
 def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=None):
     """The plan (validate.execute) of converge(): every level of every study is one task."""
     rows, planned = [], []
-    for study in scene.convergence:
+    for i, study in enumerate(scene.convergence):
         name = study["name"] or study["quantity"]
         base = scene.override(dict(study["set"]))
         reason = adapters.get(engine).supports(base) or unsupported(base, study)
@@ -43,6 +43,9 @@ def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=No
             continue
         scenes = [base.override({study["parameter"]: v}) for v in study["values"]]
         vet_all(scenes, unsafe)  # every level refused or accepted before the first runs
+        judged = [s.override(dict(study["against_set"])) for s in scenes] if study.get("against") else []
+        vet_study(scene.path, [f"convergence.{i}.values"], [(s, 1) for s in scenes + judged],
+                  f"{len(scenes)} levels" + (" and their judges' runs" if judged else ""))
         spec = thaw(study)
         tasks = [Task(level_error, (s, engine, spec, unsafe), label=f"{scene.id} [{engine}] {name} {v:g}",
                       key=key("convergence", s, [engine, *sorted(compared_with(study))], spec,

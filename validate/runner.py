@@ -6,7 +6,7 @@ import json
 import time
 import traceback
 
-from reference.preflight import check_resources, enforce
+from reference.preflight import check_resources, check_study, enforce
 from reference.scene import thaw
 from reference.schema import SceneError
 from reference.trajectory import Diverged
@@ -39,6 +39,13 @@ def vet_all(scenes, unsafe: bool = False):
     """vet() every scene a command will run, before any of them runs."""
     for s in scenes:
         vet(s, unsafe)
+
+
+def vet_study(path, keys, runs, what: str) -> float:
+    """The study's total work before its first run: runs [(scene, how many times)] estimated by
+    the method's resources() (reference.preflight.check_study); SceneError naming keys[0] above
+    the study budget. Returns the estimated steps."""
+    return check_study(path, keys, [(resources(s), n) for s, n in runs], what)
 
 
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):

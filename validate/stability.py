@@ -3,15 +3,17 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from reference.schema import SceneError
 from reference.trajectory import Diverged
 from . import adapters
-from reference.preflight import check_resources
+from reference.preflight import check_resources, study_budget, study_steps
 from .adapters.reference import preflight, resources
 from .observables import observe
 from reference.scene import thaw
 from .execute import Inline, Task, drive, value
-from .runner import Runs, compared_with, provenance, reference_value, simulate, unsupported
+from .runner import Runs, compared_with, provenance, reference_value, simulate, unsupported, vet_study
 
 
 def theory_of(study, scene, i=0) -> float:
@@ -23,6 +25,19 @@ def theory_of(study, scene, i=0) -> float:
                              ("preflight", "analytic:<name>", "<number>"))
         return min(bounds)
     return reference_value(study["theory"], scene, study["criterion"])
+
+
+def rtol_floor(bracket) -> float:
+    """The smallest bisection resolution (relative to the theory) a float64 bracket can reach:
+    8 units in the last place of its larger end, so that every midpoint lies strictly inside."""
+    return 8.0 * float(np.finfo(float).eps) * max(abs(b) for b in bracket)
+
+
+def probes_of(study) -> int:
+    """Probes a bisection of the study takes at most: the two ends, then one midpoint per halving
+    of the bracket until it is rtol wide."""
+    b0, b1 = study["bracket"]
+    return 2 + max(0, math.ceil(math.log2((b1 - b0) / study["rtol"])))
 
 
 def probe(scene, study, value, engine) -> dict:
@@ -46,8 +61,38 @@ def stability(scene, engine: str = "reference") -> list[dict]:
 def stability_plan(scene, engine: str = "reference", key=None):
     """The plan (validate.execute) of stability(): the studies side by side, each a bisection
     whose probes are tasks (the bracket's two ends together, then one midpoint at a time)."""
+    for i, study in enumerate(scene.stability):  # every study refused or accepted before the first probe
+        _vet(scene, engine, i, study)
     outcomes = yield [_study_plan(scene, engine, i, study, key) for i, study in enumerate(scene.stability)]
     return [o.get() for o in outcomes]
+
+
+def _vet(scene, engine, i, study):
+    """Before any probe: the rtol a float64 bisection can reach, the resources of the bracket's
+    ends (they bound what the bisection asks for) and the scan's total work (validate.runner.
+    vet_study: every probe as costly as the costlier end, with its judge's run), refused naming
+    stability.<i>.rtol when the default rtol would fit, else the bracket."""
+    floor = rtol_floor(study["bracket"])
+    if not study["rtol"] >= floor:
+        raise SceneError(scene.path, f"stability.{i}.rtol", f"{study['rtol']:.3g} is below what a bisection of "
+                         f"the bracket {list(study['bracket'])} can resolve in float64: the smallest allowed "
+                         f"rtol is {floor:.3g} (a few units in the last place of the bracket's larger end)")
+    base = scene.override(dict(study["set"]))
+    if adapters.get(engine).supports(base) or unsupported(base, study):
+        return
+    theory = theory_of(study, base, i)
+    ends = [base.override({study["parameter"]: b * theory}) for b in study["bracket"]]
+    for s in ends:
+        check_resources(s, resources(s))
+    worst = max(ends, key=lambda s: study_steps([(resources(s), 1)]))
+    runs = [worst] + ([worst.override(dict(study["against_set"]))] if study.get("against") else [])
+    n = probes_of(study)
+    keys = [f"stability.{i}.rtol", f"stability.{i}.bracket"]
+    if n <= probes_of(dict(study, rtol=1e-3)) or probes_of(dict(study, rtol=1e-3)) * study_steps(
+            [(resources(s), 1) for s in runs]) > study_budget():
+        keys.reverse()
+    vet_study(scene.path, keys, [(s, n) for s in runs], f"{n} probes of up to "
+              f"{study_steps([(resources(worst), 1)]):.3g} steps each (rtol {study['rtol']:g})")
 
 
 def _study_plan(scene, engine, i, study, key):
@@ -58,9 +103,6 @@ def _study_plan(scene, engine, i, study, key):
         return dict(case=scene.id, engine=engine, name=name, status="n/a", reason=reason)
     theory = theory_of(study, base, i)
     lo, hi = (b * theory for b in study["bracket"])
-    ends = [base.override({study["parameter"]: v}) for v in (lo, hi)]
-    for s in ends:  # the bracket's ends bound what the bisection will ask for
-        check_resources(s, resources(s))
     spec, done = thaw(study), []
 
     def task(v):
@@ -75,6 +117,8 @@ def _study_plan(scene, engine, i, study, key):
     bracketed = probes[0]["stable"] and not probes[1]["stable"]
     while bracketed and (hi - lo) > study["rtol"] * theory:
         mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:  # the ends are adjacent floats: nothing is left to bisect
+            break
         got = yield [task(mid)]
         done += got
         p = value(got[0])

@@ -28,7 +28,9 @@ from reference.scene import thaw
 from . import adapters, cache
 from .execute import HOST, Inline, Task, drive, value
 from .observables import observe
-from .runner import Runs, compared_with, provenance, simulate, unsupported, vet, vet_all
+from reference.preflight import study_budget, study_steps
+from .adapters.reference import resources
+from .runner import Runs, compared_with, provenance, simulate, unsupported, vet, vet_all, vet_study
 
 
 _WARM = set()  # (engine, case, series) warmed up in this process
@@ -81,6 +83,24 @@ def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) ->
                 repeats=wp["repeats"], measured_on=timed["host"], timed_in=timed["case"])
 
 
+def work(scene, bases, engines: int, repeats=None) -> float:
+    """The study's steps (validate.runner.vet_study) on `engines` engines: per series a warm-up,
+    per point `repeats` timed runs and the judge's run; refused above the study budget naming
+    workprecision.repeats when the schema's default repeats (3) would fit, else the values."""
+    wp = scene.workprecision
+    repeats = wp["repeats"] if repeats is None else repeats
+    points = [b.override({wp["parameter"]: v}) for b in bases for v in wp["values"]]
+    once = [(b.override({wp["parameter"]: wp["values"][0]}), engines) for b in bases]
+    once += [(s.override(dict(wp["against_set"])), engines) for s in points] if wp.get("against") else []
+    timed = [(s, engines) for s in points]
+    per_repeat, fixed = (study_steps([(resources(s), n) for s, n in r]) for r in (timed, once))
+    keys = ["workprecision.repeats", "workprecision.values"]
+    if not (repeats > 3 and 3 * per_repeat + fixed <= study_budget()):
+        keys.reverse()
+    return vet_study(scene.path, keys, once + [(s, n * repeats) for s, n in timed],
+                     f"{engines} engine(s) x {len(points)} points x {repeats} repeats, the warm-ups and judges")
+
+
 def workprecision(scene, engines=None, unsafe: bool = False) -> list[dict]:
     """Every point, run here one after another."""
     return drive([workprecision_plan(scene, engines, unsafe)], Inline())[0].get()
@@ -96,10 +116,12 @@ def workprecision_plan(scene, engines=None, unsafe: bool = False, key=None):
     bases = [scene.override(dict(series["set"])) for series in wp["series"]]
     vet_all((b.override({wp["parameter"]: v}) for b in bases for v in wp["values"]), unsafe)
     spec, tasks = thaw(wp), []
-    for engine in engines or wp["engines"] or scene.engines:
-        reason = adapters.get(engine).supports(scene) or unsupported(scene, wp)
-        if reason:  # an engine that is not installed or cannot express the scene: n/a, said why
-            rows.append(dict(case=scene.id, engine=engine, series=None, status="n/a", reason=reason))
+    names = list(engines or wp["engines"] or scene.engines)
+    reasons = {e: adapters.get(e).supports(scene) or unsupported(scene, wp) for e in names}
+    work(scene, bases, sum(not r for r in reasons.values()))
+    for engine in names:
+        if reasons[engine]:  # an engine that is not installed or cannot express the scene: n/a, said why
+            rows.append(dict(case=scene.id, engine=engine, series=None, status="n/a", reason=reasons[engine]))
             continue
         for series, base in zip(wp["series"], bases):
             for x in wp["values"]:

@@ -216,7 +216,7 @@ def initial_cells(scene, system):
         out[:cells.shape[0], :cells.shape[1]] = cells
         return out, info
     try:
-        pat = P.parse_rle(ini["rle"]) if p == "rle" else P.named(p)
+        pat = P.parse_rle(ini["rle"], fit=shape) if p == "rle" else P.named(p)
     except ValueError as e:
         raise SceneError(scene.path, "initial.rle", str(e)) from None
     return place(scene, shape, pat), {}

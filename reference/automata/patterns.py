@@ -48,40 +48,59 @@ NAMED = {
 }
 
 
-def parse_rle(text: str) -> np.ndarray:
-    """RLE text -> (h, w) uint8 pattern (1 = live). ValueError naming the offending
-    character when malformed."""
+_TOKEN = re.compile(r"(\d*)(.)", re.S)
+
+
+def _runs(text: str):
+    """RLE text -> [(count, tag)] up to '!' (tags b o . * $), without expanding any run.
+    PatternError naming the offending character when malformed."""
     lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if lines and re.match(r"^x\s*=", lines[0]):
         lines = lines[1:]
-    body = "".join(lines)
-    rows, row, count = [], [], ""
-    for pos, ch in enumerate(body):
-        if ch.isdigit():
-            count += ch
-            continue
-        n = int(count) if count else 1
-        count = ""
-        if ch in "bo.*":
-            row += [1 if ch in "o*" else 0] * n
-        elif ch == "$":
-            rows.append(row)
-            rows += [[]] * (n - 1)
-            row = []
-        elif ch == "!":
+    runs = []
+    for m in _TOKEN.finditer("".join(lines)):
+        count, ch = m.groups()
+        if ch == "!":
             break
-        else:
-            raise PatternError(f"malformed RLE: unexpected {ch!r} at position {pos} (tags: b o $ !)")
-    else:
-        if count:
+        if ch.isdigit():  # only digits are left: \d* gave the last one back to (.)
             raise PatternError("malformed RLE: a count with no tag at the end")
-    rows.append(row)
-    w = max((len(r) for r in rows), default=0)
+        if ch not in "bo.*$":
+            raise PatternError(f"malformed RLE: unexpected {ch!r} at position {m.start(2)} (tags: b o $ !)")
+        runs.append((int(count) if count else 1, ch))
+    return runs
+
+
+def rle_extent(text: str) -> tuple[int, int]:
+    """(rows, columns) of an RLE pattern from its run counts alone (nothing is decoded)."""
+    h, w, x = 1, 0, 0
+    for n, ch in _runs(text):
+        if ch == "$":
+            h, x = h + n, 0
+        else:
+            x += n
+            w = max(w, x)
     if w == 0:
         raise PatternError("malformed RLE: the pattern has no cells")
-    out = np.zeros((len(rows), w), np.uint8)
-    for j, r in enumerate(rows):
-        out[j, :len(r)] = r
+    return h, w
+
+
+def parse_rle(text: str, fit: tuple[int, int] | None = None) -> np.ndarray:
+    """RLE text -> (h, w) uint8 pattern (1 = live). PatternError naming the offending
+    character when malformed, or (fit = (rows, columns)) when the pattern is larger than that:
+    checked from the run counts before anything is allocated."""
+    h, w = rle_extent(text)
+    if fit is not None and (h > fit[0] or w > fit[1]):
+        raise PatternError(f"the pattern is {h} rows x {w} columns, larger than the {fit[0]} x {fit[1]} "
+                           "lattice (geometry.ny x geometry.nx)")
+    out = np.zeros((h, w), np.uint8)
+    y = x = 0
+    for n, ch in _runs(text):
+        if ch == "$":
+            y, x = y + n, 0
+            continue
+        if ch in "o*":
+            out[y, x:x + n] = 1
+        x += n
     return out
 
 

@@ -43,7 +43,7 @@ from .. import adapters, cases
 from ..adapters.child import EngineError
 from ..adapters.reference import resources
 from ..observables import Unmeasurable, observe
-from ..runner import Runs, simulate, unsupported, vet, vet_all
+from ..runner import Runs, simulate, unsupported, vet, vet_all, vet_study
 
 DROPPED = ("expect", "convergence", "stability", "quick", "workprecision")
 
@@ -283,6 +283,11 @@ def measure_route(problem, route, values, repeats: int, progress=None) -> list[d
         return [dict(base_row(problem, route), status="n/a", reason=reason)]
     scenes = [base.override(route.point_sets(v)) for v in values]
     vet_all(scenes)  # bad input is refused before anything runs
+    wp = base.workprecision
+    judged = [s.override(dict(wp["against_set"])) for s in scenes] if wp.get("against") else []
+    vet_study(base.path, [f"route {route.name}"], [(scenes[0], 1)] + [(s, repeats + 1) for s in scenes]
+              + [(s, 1) for s in judged], f"{len(scenes)} points x ({repeats} timed runs and a traced one), "
+              "the warm-up and the judges")
     rows, in_child = [], None
     for n, (v, s) in enumerate(zip(values, scenes)):
         t0 = time.perf_counter()
