@@ -69,12 +69,33 @@ def _parse_bytes(text: str) -> float:
     return float(t[: len(t) - len(unit)]) * units[unit]
 
 
+def _room() -> float:
+    """Bytes this process may still take under its own limits: the address-space limit
+    (RLIMIT_AS, `ulimit -v`) less what it maps now, and a cgroup's memory.max less its usage
+    (a container, a batch job); inf when neither is set."""
+    import resource
+    room = []
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    if soft != resource.RLIM_INFINITY:
+        with open("/proc/self/statm") as f:
+            room.append(soft - int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE"))
+    try:
+        with open("/sys/fs/cgroup/memory.max") as f, open("/sys/fs/cgroup/memory.current") as g:
+            top = f.read().strip()
+            if top != "max":
+                room.append(int(top) - int(g.read()))
+    except (OSError, ValueError):
+        pass
+    return float(min(room, default=np.inf))
+
+
 def memory_budget() -> float:
-    """Bytes one run may allocate: PARTIVAL_MEMORY_BUDGET (e.g. '8G', '500M', bytes) or half of
-    the machine's physical memory."""
+    """Bytes one run may allocate: PARTIVAL_MEMORY_BUDGET (e.g. '8G', '500M', bytes), or half of
+    the machine's physical memory, but no more than the process may still take under its
+    address-space or cgroup limit (a run past it would be a MemoryError, not a refusal)."""
     env = os.environ.get("PARTIVAL_MEMORY_BUDGET")
     if not env:
-        return 0.5 * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        return min(0.5 * os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"), _room())
     try:
         return _parse_bytes(env)
     except (ValueError, IndexError):
@@ -102,7 +123,8 @@ def check_resources(scene, res: Resources | None):
     keys = ", ".join(res.keys)
     mem, steps = memory_budget(), step_budget()
     origin = ("PARTIVAL_MEMORY_BUDGET" if os.environ.get("PARTIVAL_MEMORY_BUDGET") else
-              "half the machine's memory; PARTIVAL_MEMORY_BUDGET sets another")
+              "half the machine's memory or what this process's memory limit leaves; "
+              "PARTIVAL_MEMORY_BUDGET sets another")
     if not res.bytes <= mem:  # also catches NaN and inf
         raise SceneError(scene.path, res.keys[0],
                          f"the run needs about {gib(res.bytes)} ({res.what}), above the memory budget "

@@ -277,10 +277,11 @@ def _measure(args, plan, kind, human) -> int:
                 for e in ([x for x in engines if x] or ["reference"])]
         _emit(rows, args.json, line)
     else:
-        with _session(args, store) as session:
+        from . import progress
+        with _session(args, store) as session, progress.bar(f"{scene.id} {kind}") as bar:
             try:
                 _in_order(session, [plan(scene, session.key)], rows, lambda r: _emit([r], args.json, line),
-                          timing=kind == "workprecision")
+                          timing=kind == "workprecision", **progress.hooks(bar))
             except KeyboardInterrupt:
                 store.record([dict(r, kind=kind) for r in rows], kind)
                 raise

@@ -357,8 +357,10 @@ def resources(scene) -> Resources:
     """Peak memory from the scene keys: the look-up-table engine holds the uint8 cells, an int16
     index and a few uint8 temporaries (about 12 B a cell); the bit-packed one two buffers of
     1 bit a cell plus two ghost words a row (reference.automata.bitpack) and the 1 B a cell
-    unpacked state at a sample; kept states add one lattice a sample; 'all_states' holds 2^n
-    lattices."""
+    unpacked state at a sample; building the initial state, a soup draws a float64 a cell (with
+    its comparison and the uint8 cells: 10 B a cell of the initial lattice; measured 9 on 4096^2);
+    kept states add one lattice a sample; 'all_states' holds 2^n lattices. The LUT engine
+    measured 14 B a cell (2048^2): 16 are counted."""
     g, tm, ini = scene.geometry, scene.time, scene.initial
     ny, nx = extent(scene)
     cells = float(ny) * float(nx)
@@ -366,12 +368,13 @@ def resources(scene) -> Resources:
         n = g["nx"] * g["ny"]
         return Resources(12.0 * 2.0 ** min(n, 64) * n, 1, ("geometry.nx", "geometry.ny"),
                          f"every state of a {g['ny']} x {g['nx']} torus", ("time.steps",))
-    per = 12.0 if tm["implementation"] == "lut" else 1.0 + 0.25 * (nx + 128) / nx
+    per = 16.0 if tm["implementation"] == "lut" else 1.0 + 0.25 * (nx + 128) / nx
+    init = (10.0 if ini["pattern"] == "soup" else 2.0) * float(g["nx"]) * float(g["ny"])
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")
     if tm["keep_states"]:
         keys = keys + ("time.keep_states", "time.sample_every")
-    return Resources(per * cells + kept + (2 * cells if tm["reverse"] else 0), float(tm["steps"]), keys,
+    return Resources(max(per * cells, init) + kept + (2 * cells if tm["reverse"] else 0), float(tm["steps"]), keys,
                      f"a {ny} x {nx} lattice ({tm['implementation']}) and {samples if tm['keep_states'] else 0} "
                      "kept states", ("time.steps",))

@@ -190,15 +190,17 @@ def dynamics(scene, lat, c: float):
 
 
 def resources(scene) -> Resources:
-    """Sites N ~ rows^2 L/H (the sparse stiffness and its LU factors, ~ 600 B a site) and the
-    FEA mesh of geometry.fea_cells (P2, ~ 2 kB a dof with the factors); dynamics steps."""
+    """Sites N ~ rows^2 L/H: the sparse stiffness (~ 600 B a site) and its LU factors, whose
+    fill grows with the band, ~ 130 rows B a site (measured 117 rows at 48 rows and 106 rows at
+    96: 0.12 and 0.9 GB), and the FEA mesh of geometry.fea_cells (P2, ~ 2 kB a dof with the
+    factors); dynamics steps."""
     g = scene.geometry
     rows = round(1.0 / g["row_h"]) if g["row_h"] > 0 else g["rows"]
     sites = float(rows) * float(rows) * g["aspect"]
     cells = max([g["fea_cells"], g["fea_cells_ref"], *g["fea_cells_sweep"]])
     dofs = 2.0 * (2 * cells + 1) * (2 * cells * g["aspect"] + 1)
     steps = float(scene.time["max_steps"]) if scene.time["solver"] == "dynamics" else 0.0
-    lattice, fea = 600.0 * sites, 2e3 * dofs
+    lattice, fea = (600.0 + 130.0 * rows) * sites, 2e3 * dofs
     keys = ("geometry.rows", "geometry.row_h", "geometry.aspect")
     return Resources(lattice + fea, steps, keys if lattice >= fea else ("geometry.fea_cells",) + keys,
                      f"{sites:.3g} lattice sites, {dofs:.3g} FEA dofs", step_keys=("time.max_steps",))

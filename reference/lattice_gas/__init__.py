@@ -350,14 +350,15 @@ def simulate(scene) -> Trajectory:
 
 def resources(scene) -> Resources:
     """The initial occupation probabilities and random numbers (2 x nbits float64 a site), the
-    site states and the positions; per sample the row sums and link counts (3 + 2 nbits int64 a
+    site states, the positions and the temporaries (20 nbits + 60 B a site: measured 175 B with
+    6 bits); per sample the row sums and link counts (3 + 2 nbits int64 a
     row), for every ensemble member."""
     g, tm = scene.geometry, scene.time
     nbits = 4 if g["lattice"] == "square" else 6 + g["rest_particles"]
     sites = float(g["nx"]) * g["ny"]
     samples = tm["steps"] // tm["sample_every"] + 2
     per_sample = 8.0 * (3 + 2 * nbits) * g["ny"] * tm["ensemble"]
-    lattice, kept = sites * (16 * nbits + 40), samples * per_sample
+    lattice, kept = sites * (20 * nbits + 60), samples * per_sample
     keys = ("geometry.nx", "geometry.ny", "time.steps", "time.sample_every")
     return Resources(lattice + kept, tm["steps"] * tm["ensemble"], keys if lattice >= kept else keys[2:] + keys[:2],
                      f"{sites:.3g} sites, {samples:.3g} samples", step_keys=("time.steps", "time.ensemble"))

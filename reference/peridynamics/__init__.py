@@ -251,8 +251,8 @@ def omega_max(scene) -> float:
 
 def resources(scene) -> Resources:
     """Sites N = prod(round(L/a)) or geometry.count; a half bond list of (4/3) pi m^3 / 2 bonds a
-    site (m = delta/a; 4 arrays of 8 B, and a 3-vector of force work per bond); per sample x, v
-    and the damage (7 float64 a site)."""
+    site (m = delta/a; the bond arrays, the pair geometry and the force work: ~100 B a bond,
+    measured 95 on 1.4e6 bonds); per sample x, v and the damage (7 float64 a site)."""
     g, tm = scene.geometry, scene.time
     n = [c if c > 0 else round(L / g["spacing"]) for c, L in zip(g["count"], g["size"])]
     sites = float(np.prod(np.asarray(n, float)))
@@ -262,7 +262,7 @@ def resources(scene) -> Resources:
     samples = 2.0 if static else steps // tm["sample_every"] + 2
     # the static solve's sparse stiffness: 9 entries per bond and direction pair
     matrix = 2 * 9 * 12.0 * bonds if static else 0.0
-    return Resources(bonds * 56.0 + matrix + sites * (56.0 * samples + 200.0), steps,
+    return Resources(bonds * 100.0 + matrix + sites * (56.0 * samples + 200.0), steps,
                      ("geometry.spacing", "geometry.size", "geometry.count", "geometry.horizon_ratio",
                       "time.sample_every"), f"{sites:.3g} sites, {bonds:.3g} bonds, {samples:.3g} samples",
                      step_keys=("time.dt", "time.t_end"))

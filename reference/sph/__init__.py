@@ -242,7 +242,7 @@ def resources(scene) -> Resources:
     int32 and a float64 (the kept kernel gradient) a pair at 1.5x the lattice's
     pi ((1 + SKIN) r_cut/dx)^2 / 2 pairs a particle (FastPairs, with the skin);
     numpy path, ~12 float64 a pair plus the binned candidates (3 int64 each, ~2.9x the pairs);
-    ~40 float64 a particle of state, bin-order copies and sums; kept samples of x, v, rho, p
+    ~96 float64 a particle of state, bin-order copies, sums and the steps' temporaries (measured 90); kept samples of x, v, rho, p
     (6 float64 a fluid particle); steps t_end / dt."""
     g, tm = scene.geometry, scene.time
     kernel = KERNELS[g["kernel"]]
@@ -257,8 +257,10 @@ def resources(scene) -> Resources:
     dt = resolve_dt(scene)
     steps = steps_of(tm["t_end"], dt)
     samples = tm["samples"] + 2
-    return Resources(pair_bytes + 8.0 * (40 * (nf + nw) + 6 * nf * samples), steps,
-                     ("geometry.dx", "geometry.width", "geometry.height", "time.samples"),
+    keys = ("geometry.dx", "geometry.width", "geometry.height", "time.samples", "geometry.h_factor")
+    if pair_bytes > 8.0 * 96 * (nf + nw):  # more pairs a particle than state: the kernel's reach drives it
+        keys = keys[-1:] + keys[:-1]
+    return Resources(pair_bytes + 8.0 * (96 * (nf + nw) + 6 * nf * samples), steps, keys,
                      f"{nf + nw:.3g} particles, {pairs:.3g} pairs", step_keys=("time.dt", "time.t_end"))
 
 

@@ -14,10 +14,9 @@ from functools import partial
 from pathlib import Path
 
 import pandas as pd
-from tqdm import tqdm
 
 from reference.schema import SceneError
-from .. import cases
+from .. import cases, progress
 from ..cases import ROOT
 from ..results import Store, atomic_write
 from . import figures
@@ -202,7 +201,6 @@ def run_phases(session, phases, beside: bool):
     timed tasks one at a time on a worker kept for them (validate.execute lanes); then the
     phases that run alone. Otherwise one phase after another, the timed ones one task at a time
     with the other workers idle."""
-    tty = sys.stderr.isatty()
     if beside and session.pool.workers >= 2:
         groups = [[p for p in phases if not p.alone], [p for p in phases if p.alone]]
     else:
@@ -219,7 +217,7 @@ def run_phases(session, phases, beside: bool):
         timed = all(p.lane == 1 for p in group)
         desc = ("timed runs (one at a time)" if timed else "checks, studies, pictures"
                 + ("; timed runs beside" if any(p.lane for p in group) else ""))
-        bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc=desc)
+        bar = progress.bar(desc)
         _BAR["bar"] = bar
         t0 = time.perf_counter()
 
