@@ -160,19 +160,42 @@ def count(scene) -> float:
     return density * (volume + 1.0)
 
 
+def reach(scene) -> tuple[float, str]:
+    """(pairs a sphere in its half list at most, the key that sets the list's reach): the reach
+    r_c = max(2 R_max, the pair laws' cutoffs) + skin R_max of reference.dem.model, over spheres
+    no denser than close packing (0.74 of space, radius R_min): 0.74 (r_c / R_min)^3 / 2."""
+    g, fx_ = scene.geometry, scene.effects
+    radii = [p.get("radius", g["radius"]) for p in g["particles"]] or [g["radius"]]
+    spread = g["polydispersity"] if g["layout"] == "pour" else 0.0
+    rmax, rmin = max(radii) * (1 + spread), min(radii) * max(1 - spread, 1e-3)
+    cuts = [(2 * rmax, "time.skin")]
+    if "cohesion" in fx_:
+        cuts.append((fx_["cohesion"].params["cutoff"] * fx_["cohesion"].params["sigma"], "effects.cohesion.cutoff"))
+    if "pair_damping" in fx_:
+        cuts.append((fx_["pair_damping"].params["cutoff"], "effects.pair_damping.cutoff"))
+    base, key = max(cuts)
+    skin = scene.time["skin"] * rmax
+    return 0.37 * ((base + skin) / rmin) ** 3, key if base >= skin else "time.skin"
+
+
 def resources(scene) -> Resources:
     """Memory: the samples of x, v, w and the contact forces (4 S N 3 doubles), the particle
-    arrays (~60 doubles each) and the pair and bond lists (~60 pairs of two ints and histories
-    per particle); steps t_end / dt."""
+    arrays (~60 doubles each) and the pair and bond lists (two ints and histories, 5 doubles a
+    pair: 60 pairs a sphere, or more when the list's reach holds more (reach()); measured a
+    third of this on a 4e4-sphere pour); steps t_end / dt."""
     n, tm = count(scene), scene.time
+    pairs, reach_key = reach(scene)
+    pairs = min(pairs, 0.5 * n)  # a half list holds at most (n - 1) / 2 pairs a sphere
     steps = steps_of(tm["t_end"], tm["dt"])
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     size_key = {"particles": "geometry.particles", "pour": "geometry.n", "body": "geometry.size"}
     key = size_key[scene.geometry["layout"]]
-    per = 12 * samples + 60 + 60 * 5  # doubles per sphere: samples, arrays, pairs and bonds
+    per = 12 * samples + 60 + max(60, pairs) * 5  # doubles per sphere: samples, arrays, pairs and bonds
     bytes_ = 8.0 * n * per
-    # blame the factor further from an ordinary run (1e4 spheres, 100 samples)
+    # blame the factor further from an ordinary run (1e4 spheres, 100 samples, 60 pairs)
     time_keys = ("time.t_end", "time.dt", "time.sample_every")
     keys = (key,) + time_keys if n / 1e4 >= per / (12 * 100 + 360) else time_keys + (key,)
+    if pairs / 60 > max(n / 1e4, samples / 100):
+        keys = (reach_key,) + keys
     return Resources(bytes_, steps, keys, f"{samples:.3g} samples of {n:.3g} spheres",
                      step_keys=("time.dt", "time.t_end"))
