@@ -305,9 +305,12 @@ def test_a_scene_without_a_rule_is_refused():
 
 def test_resources_scale_and_refuse(monkeypatch):
     small, big = A.resources(scene(n=64)), A.resources(scene(n=4096, time__implementation="bitpacked"))
-    assert small.bytes == pytest.approx(12 * 64 * 64)
-    # 1 B a cell unpacked + two buffers of 64 + 2 (ghost) words a row
-    assert big.bytes == pytest.approx(4096 ** 2 + 2 * 4096 * (64 + 2) * 8)
+    assert small.bytes == pytest.approx(16 * 64 * 64)  # the LUT engine: 16 B a cell (measured 14)
+    # a soup's float64 draw, 10 B a cell, outweighs the bit-packed engine's 1 B a cell unpacked
+    # + two buffers of 64 + 2 (ghost) words a row
+    assert big.bytes == pytest.approx(10 * 4096 ** 2)
+    glider = A.resources(scene("glider", n=4096, time__implementation="bitpacked"))
+    assert glider.bytes == pytest.approx(2 * 4096 ** 2)  # the uint8 initial cells and their copy
     plane = A.resources(scene(boundary="plane", steps=1000))
     assert plane.bytes > 12 * (64 + 2000) ** 2 and plane.keys[0] == "geometry.nx"
     monkeypatch.setenv("PARTIVAL_MEMORY_BUDGET", "1M")

@@ -86,13 +86,13 @@ def _vet(scene, engine, i, study):
         check_resources(s, resources(s))
     worst = max(ends, key=lambda s: study_steps([(resources(s), 1)]))
     runs = [worst] + ([worst.override(dict(study["against_set"]))] if study.get("against") else [])
-    n = probes_of(study)
+    n, usual = probes_of(study), probes_of(dict(study, rtol=1e-3))  # 1e-3: the schema's default
+    per = study_steps([(resources(s), 1) for s in runs])
     keys = [f"stability.{i}.rtol", f"stability.{i}.bracket"]
-    if n <= probes_of(dict(study, rtol=1e-3)) or probes_of(dict(study, rtol=1e-3)) * study_steps(
-            [(resources(s), 1) for s in runs]) > study_budget():
+    if not (n > usual and usual * per <= study_budget()):
         keys.reverse()
-    vet_study(scene.path, keys, [(s, n) for s in runs], f"{n} probes of up to "
-              f"{study_steps([(resources(worst), 1)]):.3g} steps each (rtol {study['rtol']:g})")
+    vet_study(scene.path, keys, [(s, n) for s in runs], f"{n} probes of up to {per:.3g} steps each "
+              f"(rtol {study['rtol']:g})")
 
 
 def _study_plan(scene, engine, i, study, key):

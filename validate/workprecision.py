@@ -83,12 +83,12 @@ def point(s, engine: str, wp, label: str, x, unsafe: bool = False, warm=None) ->
                 repeats=wp["repeats"], measured_on=timed["host"], timed_in=timed["case"])
 
 
-def work(scene, bases, engines: int, repeats=None) -> float:
+def work(scene, bases, engines: int) -> float:
     """The study's steps (validate.runner.vet_study) on `engines` engines: per series a warm-up,
     per point `repeats` timed runs and the judge's run; refused above the study budget naming
     workprecision.repeats when the schema's default repeats (3) would fit, else the values."""
     wp = scene.workprecision
-    repeats = wp["repeats"] if repeats is None else repeats
+    repeats = wp["repeats"]
     points = [b.override({wp["parameter"]: v}) for b in bases for v in wp["values"]]
     once = [(b.override({wp["parameter"]: wp["values"][0]}), engines) for b in bases]
     once += [(s.override(dict(wp["against_set"])), engines) for s in points] if wp.get("against") else []
