@@ -157,6 +157,8 @@ MEASURED = [
     ("md.nve_energy", ["geometry.cells=16", "time.t_end=0.05", "time.sample_every=2"]),
     ("lbm.couette", ["geometry.dx=0.002", "geometry.nx=1000", "time.t_viscous=0", "time.steps=4",
                      "time.steady_tol=0"]),
+    ("lbm.couette", ["geometry.dx=0.004", "geometry.nx=500", "time.t_viscous=0", "time.steps=40",
+                     "time.sample_every=2", "time.steady_tol=0"]),  # the kept samples
     ("mpm.bar", ["geometry.dx=0.002", "time.t_end=0.01"]),
     ("lattice_gas.couette_fhp1", ["geometry.nx=1024", "geometry.ny=512", "time.steps=20", "time.warmup=0",
                                   "time.sample_every=10"]),
@@ -180,7 +182,7 @@ print(json.dumps(dict(estimate=resources(s).bytes, peak=max(traced, status("VmHW
 """
 
 
-@pytest.mark.parametrize("case,sets", MEASURED, ids=[c for c, _ in MEASURED])
+@pytest.mark.parametrize("case,sets", MEASURED, ids=[f"{c}-{i}" for i, (c, _) in enumerate(MEASURED)])
 def test_memory_estimate_bounds_the_measured_peak(case, sets):
     r = subprocess.run([sys.executable, "-c", MEASURE, case, *sets], cwd=ROOT, capture_output=True, text=True,
                        env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=600)

@@ -289,7 +289,8 @@ def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
 def resources(scene) -> Resources:
     """Populations f and their post-collision copy (2 x 9 float64 a node), the moments and the
     kernel's temporaries (36 float64 a node in all: measured 34 on 1e6 nodes), and the kept
-    samples of rho and u (3 float64 a node each); steps from time.steps or t_viscous."""
+    samples of rho and u (3 float64 a node each, twice at the end: the list and its stack;
+    measured 5 on 22 samples of 1.25e5 nodes); steps from time.steps or t_viscous."""
     g, tm = scene.geometry, scene.time
     ny = 1.0 / g["dx"]
     nx = g["aspect"] * ny + 1 if g["aspect"] > 0 else (g["nx"] or ny)
@@ -298,7 +299,7 @@ def resources(scene) -> Resources:
     steps = float(tm["steps"]) if tm["steps"] > 0 else tm["t_viscous"] * ny * ny / nu
     samples = (steps // tm["sample_every"] + 2) if tm["sample_every"] else 2
     nodes = nx * ny
-    return Resources(8.0 * nodes * (36 + 3 * samples), steps,
+    return Resources(8.0 * nodes * (36 + 6 * samples), steps,
                      ("geometry.dx", "geometry.nx", "geometry.aspect", "time.sample_every"),
                      f"{nodes:.3g} nodes, {samples:.3g} samples",
                      step_keys=("time.steps",) if tm["steps"] > 0 else ("geometry.dx", "time.t_viscous"))
