@@ -6,7 +6,7 @@ import json
 import time
 import traceback
 
-from reference.preflight import check_resources, enforce
+from reference.preflight import check_resources, check_study, enforce
 from reference.scene import thaw
 from reference.schema import SceneError
 from reference.trajectory import Diverged
@@ -57,6 +57,13 @@ def refusals(work, unsafe: bool = False) -> list[dict]:
             rows.append(dict(case=scene.id, engine=engine, status="error", checks=[], metrics={}, wall_s=0.0,
                              notes=[], error=str(e), bad_input=True))
     return rows
+
+
+def vet_study(path, keys, runs, what: str) -> float:
+    """The study's total work before its first run: runs [(scene, how many times)] estimated by
+    the method's resources() (reference.preflight.check_study); SceneError naming keys[0] above
+    the study budget. Returns the estimated steps."""
+    return check_study(path, keys, [(resources(s), n) for s, n in runs], what)
 
 
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):
