@@ -382,18 +382,21 @@ def cmd_cost(args) -> int:
 
 
 def main(argv=None) -> int:
+    from .interrupt import handled, status
     args = _parser().parse_args(argv)
     try:
-        return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
-                "workprecision": cmd_workprecision, "stability": cmd_stability,
-                "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
-                "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
+        with handled():  # SIGTERM takes Ctrl-C's path (validate.interrupt)
+            return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
+                    "workprecision": cmd_workprecision, "stability": cmd_stability,
+                    "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
+                    "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("partival: interrupted; the finished rows are kept in the results store", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        how = "terminated (SIGTERM)" if status(e) == 143 else "interrupted"
+        print(f"partival: {how}; the finished rows are kept in the results store", file=sys.stderr)
+        return status(e)
     except BrokenPipeError:  # the reader went away (`partival list | head`): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141

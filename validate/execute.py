@@ -14,15 +14,15 @@ the order it yielded it.
 A task that raises returns the error as data (the worker's exception, rebuilt here with its
 message); a task that hangs past `timeout` or kills its worker is that task's error (the pool is
 restarted and the other tasks it held are run again, one at a time when a crash is to be
-pinned on one of them); Ctrl-C (KeyboardInterrupt) cancels what is queued, stops the workers and
-propagates, after every finished result has been stored.
+pinned on one of them); Ctrl-C or SIGTERM (KeyboardInterrupt, validate.interrupt) cancels what is
+queued, kills the workers with everything they started and propagates, after every finished
+result has been stored; a task or plan that ends after one arrived has no result.
 """
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
 import platform
-import signal
 import time
 import traceback
 from collections import deque
@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from reference.schema import SceneError
+from . import interrupt
 
 DEFAULT_TIMEOUT = float(os.environ.get("PARTIVAL_TASK_TIMEOUT", "3600"))
 
@@ -94,16 +95,18 @@ def execute(fn, args, env=None) -> dict:
     t0 = time.perf_counter()
     try:
         value = fn(*_local(args))
-        return dict(ok=True, value=value, wall_s=time.perf_counter() - t0, host=HOST, pid=os.getpid())
+        out = dict(ok=True, value=value, wall_s=time.perf_counter() - t0, host=HOST, pid=os.getpid())
     except Exception as e:  # the task's own error, returned as data (exceptions may not pickle)
-        return dict(ok=False, error=describe(e), wall_s=time.perf_counter() - t0, host=HOST,
-                    pid=os.getpid())
+        out = dict(ok=False, error=describe(e), wall_s=time.perf_counter() - t0, host=HOST,
+                   pid=os.getpid())
     finally:
         for k, v in saved.items():
             if v is None:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+    interrupt.check()  # an engine may have swallowed the interrupt into its own error
+    return out
 
 
 def describe(e: BaseException) -> dict:
@@ -189,10 +192,6 @@ class Inline(Executor):
         return f
 
 
-def _ignore_sigint():
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
-
-
 class Local:
     """A ProcessPoolExecutor of `workers` spawned processes that can be restarted when one of
     its tasks hangs or kills its worker."""
@@ -204,7 +203,7 @@ class Local:
 
     def _new(self):
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                   initializer=_ignore_sigint)
+                                   initializer=interrupt.worker)
 
     def submit(self, fn, *args):
         return self.pool.submit(fn, *args)
@@ -215,10 +214,11 @@ class Local:
         self.pool = self._new()
 
     def kill(self):
+        """Kill every worker with all it started (engine children, mpiexec and its ranks)."""
         procs = list((self.pool._processes or {}).values())
         for p in procs:
             if p.is_alive():
-                p.kill()
+                interrupt.kill_tree(p.pid)
         self.pool.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             p.join(5)
@@ -471,6 +471,7 @@ class _Driver:
             sent = node.results
 
     def _end(self, node, outcome):
+        interrupt.check()  # a plan that ends after Ctrl-C or SIGTERM has no outcome
         if node.parent is None:
             self.outcomes[node.top] = outcome
             if self.on_done:

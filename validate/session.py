@@ -6,8 +6,23 @@ import os
 import time
 from pathlib import Path
 
+from reference.schema import SceneError
 from . import cache
 from .execute import drive, make_pool
+
+
+def rank_budget() -> int:
+    """The most MPI ranks one run may start: PARTIVAL_MAX_RANKS, else the cores this process may
+    run on (ranks beyond them only wait for one another, and thousands exhaust the machine)."""
+    text = os.environ.get("PARTIVAL_MAX_RANKS", "")
+    if text:
+        try:
+            if int(text) >= 1:
+                return int(text)
+        except ValueError:
+            pass
+        raise SceneError("PARTIVAL_MAX_RANKS", "", f"expected a positive whole number, got {text!r}")
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 class Session:
@@ -19,6 +34,9 @@ class Session:
 
     def __init__(self, jobs=1, scheduler=None, timeout=None, store=None, reuse=False, force=False,
                  np=1, trajectories=False):
+        if np > rank_budget():  # before anything starts
+            raise SceneError("--np", "", f"{np} MPI ranks exceed the budget of {rank_budget()} (the cores "
+                             "this process may use; PARTIVAL_MAX_RANKS sets another)")
         self.timeout, self.np = timeout, np
         self.env = {"PARTIVAL_LAMMPS_NP": str(np)}
         os.environ["PARTIVAL_LAMMPS_NP"] = str(np)  # pre-flight and supports() run here

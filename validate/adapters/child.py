@@ -9,6 +9,8 @@ import traceback
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
+from ..interrupt import kill_tree
+
 
 class EngineError(RuntimeError):
     """The external engine failed; the message says why (its own error, or how the child died)."""
@@ -73,8 +75,17 @@ def discard(keep=True, kill: bool = False):
     if k is not None and k["pid"] == os.getpid():
         if kill:
             for p in list((k["pool"]._processes or {}).values()):
-                p.kill()
+                kill_tree(p.pid)
         k["pool"].shutdown(wait=not kill, cancel_futures=True)
+
+
+def _kill(pool, keep):
+    """Kill the child running a call, with everything it started."""
+    if keep:
+        discard(keep, kill=True)
+    else:
+        for p in list((pool._processes or {}).values()):
+            kill_tree(p.pid)
 
 
 def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = False):
@@ -100,12 +111,11 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = Fal
                 discard(keep)
             raise EngineError("the engine's process died (crash or abort)") from None
         except TimeoutError:
-            if keep:
-                discard(keep, kill=True)
-            else:
-                for p in list(pool._processes.values()):
-                    p.kill()
+            _kill(pool, keep)
             raise EngineError(f"the engine did not finish within {timeout:g} s (killed)") from None
+        except BaseException:  # Ctrl-C, SIGTERM: the engine stops with this process, at once
+            _kill(pool, keep)
+            raise
     finally:
         if not keep:
             pool.shutdown(wait=True)

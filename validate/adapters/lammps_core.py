@@ -88,6 +88,7 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
     import subprocess
     import tempfile
     from .child import DEFAULT_TIMEOUT, EngineError
+    from ..interrupt import run
     with tempfile.TemporaryDirectory(prefix="partival-mpi-") as d:
         spec, out = os.path.join(d, "spec.json"), os.path.join(d, "out.npz")
         with open(spec, "w") as f:
@@ -95,8 +96,7 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
         cmd = [os.path.join(sys.prefix, "bin", "mpiexec"), "-n", str(np_), sys.executable, "-m",
                "validate.adapters.lammps_mpi", spec, out]
         try:
-            p = subprocess.run(cmd, env=mpi_env(), capture_output=True, text=True,
-                               timeout=DEFAULT_TIMEOUT if timeout is None else timeout)
+            p = run(cmd, env=mpi_env(), timeout=DEFAULT_TIMEOUT if timeout is None else timeout)
         except subprocess.TimeoutExpired:
             raise EngineError(f"LAMMPS on {np_} MPI ranks did not finish within {timeout} s (killed)") from None
         if p.returncode != 0 or not os.path.exists(out):

@@ -1,0 +1,277 @@
+"""Signals and process trees, table-driven (issue 32: section 2, and `--np` of section 4).
+
+Each row runs the real command line in a child process in a session of its own, stops it as a
+CI runner (SIGTERM to partival), `timeout` (SIGTERM to the whole process group) or a terminal
+(SIGINT) would, and asserts: the exit status (143, 130), one line on stderr and no traceback,
+every printed or announced row kept in the store and nothing false stored, and no process left
+behind. A process counts as partival's when its environment carries this test's tag: mpiexec's
+ranks sit in sessions of their own, so a process-group listing (`pgrep -g`) would miss them.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+TAG = "PARTIVAL_TEST_TAG"
+BUDGET = {"PARTIVAL_MEMORY_BUDGET": "2G"}
+
+
+def _sigint_default():
+    """Ctrl-C as on a terminal (a background launcher leaves SIGINT ignored, and the child would
+    inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start(args, store, env=None) -> subprocess.Popen:
+    """`partival ARGS --store STORE` in a new session, its environment tagged."""
+    tag = uuid.uuid4().hex
+    e = dict(os.environ, **BUDGET, **(env or {}), **{TAG: tag})
+    p = subprocess.Popen([sys.executable, "-m", "validate", *args, "--store", str(store)], cwd=ROOT, env=e,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=_sigint_default)
+    p.tag = tag
+    return p
+
+
+def tagged(tag) -> list[str]:
+    """'pid command line' of every live (not zombie) process whose environment carries tag."""
+    needle, out = f"{TAG}={tag}".encode(), []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/environ", "rb") as f:
+                env = f.read().split(b"\0")
+            with open(f"/proc/{pid}/stat", "rb") as f:
+                state = f.read().rsplit(b")", 1)[1].split()[0]
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                cmd = f.read().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:  # gone, or not ours
+            continue
+        if needle in env and state != b"Z":
+            out.append(f"{pid} {cmd[:160]}")
+    return out
+
+
+def left_behind(tag, wait=10.0) -> list[str]:
+    """The tagged processes still alive after up to `wait` s (then killed, so that a failing row
+    leaves nothing on the machine)."""
+    deadline = time.monotonic() + wait
+    while (left := tagged(tag)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    for line in left:
+        try:
+            os.kill(int(line.split()[0]), signal.SIGKILL)
+        except OSError:
+            pass
+    return left
+
+
+def wait_for(tag, word, timeout=120.0) -> list[str]:
+    """Wait until a tagged process's command line contains `word`; returns the processes then."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        procs = tagged(tag)
+        if any(word in p for p in procs):
+            return procs
+        time.sleep(0.05)
+    raise AssertionError(f"no process with {word!r} in its command line within {timeout} s")
+
+
+def stored(store) -> list[dict]:
+    return [json.loads(line) for f in sorted(Path(store).glob("*.jsonl")) for line in f.read_text().splitlines()]
+
+
+def send(p, sig, whom):
+    """whom: "main" (a CI runner, `kill PID`) or "group" (`timeout`, a terminal: the whole
+    process group)."""
+    if whom == "main":
+        p.send_signal(sig)
+    else:
+        os.killpg(p.pid, sig)
+
+
+def finish(p, timeout=90):
+    out, err = p.communicate(timeout=timeout)
+    return out, err
+
+
+QUICK_PD = ["mass_spring.harmonic", "peridynamics.wave", "--quick", "--json"]
+
+# (id, arguments, rows to wait for on stdout, then a process whose command line has this word
+# (None: none), the signal, to whom, the exit status)
+STOPPED_RUNS = [
+    # the third row (LAMMPS) runs in the kept LAMMPS child of this process
+    ("run-j1-sigterm-main", ["run", *QUICK_PD], 2, None, signal.SIGTERM, "main", 143),
+    ("run-j1-sigterm-group", ["run", *QUICK_PD], 2, None, signal.SIGTERM, "group", 143),
+    ("run-j1-sigint-group", ["run", *QUICK_PD], 2, None, signal.SIGINT, "group", 130),
+    # two workers, each with what it started (the LAMMPS child of one)
+    ("run-j2-sigterm-main", ["run", *QUICK_PD, "-j", "2"], 1, None, signal.SIGTERM, "main", 143),
+    ("run-j2-sigterm-group", ["run", *QUICK_PD, "-j", "2"], 1, None, signal.SIGTERM, "group", 143),
+    # LAMMPS on two MPI ranks: mpiexec, its proxy and the ranks, each rank in a session of its own
+    ("run-mpi-dem-sigterm", ["run", "mass_spring.harmonic", "dem.hooke_wall", "--engine", "reference",
+                             "--engine", "lammps", "--np", "2", "--json"], 0, "mpiexec", signal.SIGTERM, "main", 143),
+    ("run-mpi-pd-sigterm-j2", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
+                               "--json", "-j", "2"], 0, "lammps_mpi", signal.SIGTERM, "main", 143),
+    ("run-mpi-pd-sigint", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
+                           "--json"], 0, "lammps_mpi", signal.SIGINT, "group", 130),
+]
+
+
+@pytest.mark.parametrize("args, rows, word, sig, whom, status", [r[1:] for r in STOPPED_RUNS],
+                         ids=[r[0] for r in STOPPED_RUNS])
+def test_a_stopped_run_keeps_its_rows_and_leaves_no_process(tmp_path, args, rows, word, sig, whom, status):
+    store = tmp_path / "s"
+    p = start(args, store, env={"PARTIVAL_MAX_RANKS": "2"})
+    try:
+        printed = [p.stdout.readline() for _ in range(rows)]
+        before = wait_for(p.tag, word) if word else tagged(p.tag)
+        time.sleep(0.5)
+        send(p, sig, whom)
+        out, err = finish(p)
+    finally:
+        left = left_behind(p.tag)
+    printed = [json.loads(line) for line in printed + out.splitlines() if line]
+    assert p.returncode == status, (p.returncode, err)
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert err.startswith("partival: ") and "kept in the results store" in err, err
+    assert not left, f"left behind: {left} (running before the signal: {before})"
+    kept = stored(store)
+    assert [(r["case"], r["engine"]) for r in kept] == [(r["case"], r["engine"]) for r in printed], (kept, printed)
+    assert len(kept) >= rows and all(r["status"] != "error" for r in kept), kept
+
+
+# (id, arguments, the signal, to whom, the exit status)
+STOPPED_REPORTS = [
+    ("report-j1-sigterm-main", ["report", "--quick", "--case", "mass_spring.harmonic", "--case",
+                                "peridynamics.wave"], signal.SIGTERM, "main", 143),
+    ("report-j2-sigterm-group", ["report", "--quick", "--case", "mass_spring.harmonic", "--case",
+                                 "peridynamics.wave", "-j", "2"], signal.SIGTERM, "group", 143),
+]
+
+
+@pytest.mark.parametrize("args, sig, whom, status", [r[1:] for r in STOPPED_REPORTS],
+                         ids=[r[0] for r in STOPPED_REPORTS])
+def test_a_stopped_report_keeps_the_finished_cases_and_leaves_no_process(tmp_path, args, sig, whom, status):
+    store = tmp_path / "s"
+    p = start([*args, "--out", str(tmp_path / "out")], store)
+    try:
+        lines = []
+        while not (lines and (lines[-1].startswith("[1/2]") or not lines[-1])):  # the first case finished
+            lines.append(p.stderr.readline())
+        time.sleep(0.5)
+        send(p, sig, whom)
+        out, err = finish(p)
+    finally:
+        left = left_behind(p.tag)
+    assert p.returncode == status, (p.returncode, "".join(lines) + err)
+    after = [line for line in err.splitlines() if not line.startswith("[")]  # progress lines in flight
+    assert "Traceback" not in err and len(after) == 1 and "kept in the results store" in after[0], err
+    assert not left, f"left behind: {left}"
+    announced = {line.split()[1].rstrip(":") for line in lines + err.splitlines() if line.startswith("[1/2]")}
+    kept = stored(store)
+    runs = [r for r in kept if r["kind"] == "run"]
+    assert announced and announced <= {r["case"] for r in runs}, (announced, kept)
+    assert {r["command"] for r in kept} == {"report (interrupted)"}
+    assert all(r.get("status") != "error" for r in runs), runs
+    assert not (tmp_path / "out" / "index.html").exists()
+
+
+# A scene whose time is spent in one compiled kernel that returns arrays (peridynamics'
+# pmb_force, ~80 % of the run here): numba turns a KeyboardInterrupt raised while it boxes them
+# into "SystemError: CPUDispatcher(...) returned a result with an exception set" (half the
+# tries on peridynamics.wave before the fix).
+KERNEL_EDITS = {"horizon_ratio = 3.015": "horizon_ratio = 4.015",
+                "size = [60.0e-3, 7.0e-3, 7.0e-3]": "size = [60.0e-3, 9.0e-3, 9.0e-3]",
+                "count = [0, 7, 7]": "count = [0, 9, 9]", "t_end = 1.25e-5": "t_end = 2.5e-5",
+                "sample_every = 2": "sample_every = 50"}
+
+
+@pytest.mark.parametrize("attempt", range(3))
+def test_ctrl_c_in_a_compiled_kernel_stops_and_stores_nothing_false(tmp_path, attempt):
+    text = (ROOT / "cases" / "peridynamics" / "wave.toml").read_text()
+    for a, b in KERNEL_EDITS.items():
+        assert a in text
+        text = text.replace(a, b)
+    (tmp_path / "peridynamics").mkdir()
+    scene = tmp_path / "peridynamics" / "kernel.toml"
+    scene.write_text(text)
+    store = tmp_path / "s"
+    p = start(["run", "mass_spring.harmonic", str(scene), "--engine", "reference", "--json"], store)
+    try:
+        first = p.stdout.readline()  # the kernel's run starts: ~2 s set-up, then ~20 s in its loop
+        time.sleep(3.0 + 1.5 * attempt)
+        send(p, signal.SIGINT, "group")
+        out, err = finish(p)
+    finally:
+        left = left_behind(p.tag)
+    assert p.returncode == 130, (p.returncode, first, out, err)
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not left, left
+    kept = stored(store)
+    assert [r["case"] for r in kept] == ["mass_spring.harmonic"] and not out.strip(), (kept, out)
+
+
+def test_an_interrupt_numba_swallowed_is_no_task_result():
+    """The same at the task level, deterministic: SIGINT while a kernel that returns arrays runs
+    in this process (the one-process executor), under the CLI's handler."""
+    import threading
+    import numba
+    import numpy as np
+    from validate.execute import execute
+    from validate.interrupt import Interrupted, handled
+
+    @numba.njit
+    def kernel(x, n):
+        f = np.zeros_like(x)
+        for r in range(n):
+            for i in range(x.shape[0]):
+                f[i] += np.sin(x[i] + r)
+        return f, np.ones(2)
+
+    x = np.random.default_rng(0).random(2000)
+    kernel(x, 1)
+    swallowed = []
+
+    def run(n):  # what an engine does: its own try/except turns the error into data
+        try:
+            return kernel(x, n)
+        except Exception as e:
+            swallowed.append(e)
+            raise RuntimeError("engine error") from e
+
+    with handled():
+        threading.Timer(0.1, os.kill, (os.getpid(), signal.SIGINT)).start()
+        with pytest.raises(Interrupted) as info:
+            execute(run, (7000,))  # ~0.6 s: numba notices the signal when the kernel returns
+    assert info.value.signum == signal.SIGINT
+    assert not swallowed or isinstance(swallowed[0].__cause__, KeyboardInterrupt), swallowed
+
+
+# --np: bounded by the cores (or PARTIVAL_MAX_RANKS), refused before any work
+RANKS = [
+    (["run", "dem.hooke_pair", "--engine", "lammps", "--np", "1000"], {}, "1000 MPI ranks exceed the budget"),
+    (["run", "dem.hooke_pair", "--engine", "lammps", "--np", "3"], {"PARTIVAL_MAX_RANKS": "2"}, "budget of 2"),
+    (["converge", "dem.hooke_pair", "--engine", "lammps", "--np", "64"], {"PARTIVAL_MAX_RANKS": "8"}, "budget of 8"),
+    (["report", "--quick", "--case", "dem.hooke_pair", "--np", "64"], {"PARTIVAL_MAX_RANKS": "4"}, "budget of 4"),
+    (["run", "dem.hooke_pair", "--np", "2"], {"PARTIVAL_MAX_RANKS": "two"}, "PARTIVAL_MAX_RANKS"),
+]
+
+
+@pytest.mark.parametrize("args, env, words", [r[:3] for r in RANKS], ids=[" ".join(r[0][:2] + r[0][-2:]) for r in RANKS])
+def test_np_above_the_rank_budget_is_refused_before_any_work(tmp_path, args, env, words):
+    store = tmp_path / "s"
+    t0 = time.monotonic()
+    p = start([*args, *(["--out", str(tmp_path / "out")] if args[0] == "report" else [])], store, env=env)
+    out, err = finish(p, timeout=120)
+    assert p.returncode == 2, (p.returncode, err)
+    key = "PARTIVAL_MAX_RANKS" if "PARTIVAL_MAX_RANKS" in words else "--np"
+    assert err.startswith(f"partival: {key}") and words in err and "Traceback" not in err, err
+    assert not stored(store) and not (tmp_path / "out").exists()
+    assert time.monotonic() - t0 < 60
+    assert not left_behind(p.tag, wait=1.0)
