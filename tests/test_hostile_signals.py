@@ -40,22 +40,29 @@ def start(args, store, env=None) -> subprocess.Popen:
     return p
 
 
-def tagged(tag) -> list[str]:
-    """'pid command line' of every live (not zombie) process whose environment carries tag."""
-    needle, out = f"{TAG}={tag}".encode(), []
+def tagged(tag, depth=0) -> list[str]:
+    """'pid command line' of every live (not zombie) process whose environment carries tag and
+    whose tagged ancestors number at least `depth` (1: partival's children, 2: theirs)."""
+    needle, procs = f"{TAG}={tag}".encode(), {}
     for pid in filter(str.isdigit, os.listdir("/proc")):
         try:
             with open(f"/proc/{pid}/environ", "rb") as f:
                 env = f.read().split(b"\0")
             with open(f"/proc/{pid}/stat", "rb") as f:
-                state = f.read().rsplit(b")", 1)[1].split()[0]
+                state, ppid = f.read().rsplit(b")", 1)[1].split()[:2]
             with open(f"/proc/{pid}/cmdline", "rb") as f:
                 cmd = f.read().replace(b"\0", b" ").decode(errors="replace")
         except OSError:  # gone, or not ours
             continue
         if needle in env and state != b"Z":
-            out.append(f"{pid} {cmd[:160]}")
-    return out
+            procs[int(pid)] = (int(ppid), cmd)
+
+    def up(pid):
+        n = 0
+        while procs[pid][0] in procs:
+            pid, n = procs[pid][0], n + 1
+        return n
+    return [f"{pid} {cmd[:160]}" for pid, (_, cmd) in procs.items() if up(pid) >= depth]
 
 
 def left_behind(tag, wait=10.0) -> list[str]:
@@ -72,15 +79,15 @@ def left_behind(tag, wait=10.0) -> list[str]:
     return left
 
 
-def wait_for(tag, word, timeout=120.0) -> list[str]:
-    """Wait until a tagged process's command line contains `word`; returns the processes then."""
+def wait_for(tag, word="", depth=0, timeout=120.0) -> list[str]:
+    """Wait until a tagged process at `depth` or deeper (tagged) has `word` in its command line
+    (the resource tracker does not count); returns the tagged processes then."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        procs = tagged(tag)
-        if any(word in p for p in procs):
-            return procs
+        if any(word in p and "resource_tracker" not in p for p in tagged(tag, depth)):
+            return tagged(tag)
         time.sleep(0.05)
-    raise AssertionError(f"no process with {word!r} in its command line within {timeout} s")
+    raise AssertionError(f"no process with {word!r} in its command line at depth {depth} within {timeout} s")
 
 
 def stored(store) -> list[dict]:
@@ -103,23 +110,24 @@ def finish(p, timeout=90):
 
 QUICK_PD = ["mass_spring.harmonic", "peridynamics.wave", "--quick", "--json"]
 
-# (id, arguments, rows to wait for on stdout, then a process whose command line has this word
-# (None: none), the signal, to whom, the exit status)
+# (id, arguments, rows to wait for on stdout, then a process that has this word in its command
+# line at this depth (its tagged ancestors), the signal, to whom, the exit status)
 STOPPED_RUNS = [
-    # the third row (LAMMPS) runs in the kept LAMMPS child of this process
-    ("run-j1-sigterm-main", ["run", *QUICK_PD], 2, None, signal.SIGTERM, "main", 143),
-    ("run-j1-sigterm-group", ["run", *QUICK_PD], 2, None, signal.SIGTERM, "group", 143),
-    ("run-j1-sigint-group", ["run", *QUICK_PD], 2, None, signal.SIGINT, "group", 130),
-    # two workers, each with what it started (the LAMMPS child of one)
-    ("run-j2-sigterm-main", ["run", *QUICK_PD, "-j", "2"], 1, None, signal.SIGTERM, "main", 143),
-    ("run-j2-sigterm-group", ["run", *QUICK_PD, "-j", "2"], 1, None, signal.SIGTERM, "group", 143),
+    # the third row (LAMMPS) runs in this process's kept LAMMPS child
+    ("run-j1-sigterm-main", ["run", *QUICK_PD], 2, ("", 1), signal.SIGTERM, "main", 143),
+    ("run-j1-sigterm-group", ["run", *QUICK_PD], 2, ("", 1), signal.SIGTERM, "group", 143),
+    ("run-j1-sigint-group", ["run", *QUICK_PD], 2, ("", 1), signal.SIGINT, "group", 130),
+    # two workers, and the LAMMPS child one of them started
+    ("run-j2-sigterm-main", ["run", *QUICK_PD, "-j", "2"], 1, ("", 2), signal.SIGTERM, "main", 143),
+    ("run-j2-sigterm-group", ["run", *QUICK_PD, "-j", "2"], 1, ("", 2), signal.SIGTERM, "group", 143),
     # LAMMPS on two MPI ranks: mpiexec, its proxy and the ranks, each rank in a session of its own
     ("run-mpi-dem-sigterm", ["run", "mass_spring.harmonic", "dem.hooke_wall", "--engine", "reference",
-                             "--engine", "lammps", "--np", "2", "--json"], 0, "mpiexec", signal.SIGTERM, "main", 143),
+                             "--engine", "lammps", "--np", "2", "--json"], 0, ("lmp", 3), signal.SIGTERM,
+     "main", 143),
     ("run-mpi-pd-sigterm-j2", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
-                               "--json", "-j", "2"], 0, "lammps_mpi", signal.SIGTERM, "main", 143),
+                               "--json", "-j", "2"], 0, ("lammps_mpi", 3), signal.SIGTERM, "main", 143),
     ("run-mpi-pd-sigint", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
-                           "--json"], 0, "lammps_mpi", signal.SIGINT, "group", 130),
+                           "--json"], 0, ("lammps_mpi", 2), signal.SIGINT, "group", 130),
 ]
 
 
@@ -130,8 +138,8 @@ def test_a_stopped_run_keeps_its_rows_and_leaves_no_process(tmp_path, args, rows
     p = start(args, store, env={"PARTIVAL_MAX_RANKS": "2"})
     try:
         printed = [p.stdout.readline() for _ in range(rows)]
-        before = wait_for(p.tag, word) if word else tagged(p.tag)
-        time.sleep(0.5)
+        before = wait_for(p.tag, *word)
+        time.sleep(0.3)
         send(p, sig, whom)
         out, err = finish(p)
     finally:
@@ -275,3 +283,25 @@ def test_np_above_the_rank_budget_is_refused_before_any_work(tmp_path, args, env
     assert not stored(store) and not (tmp_path / "out").exists()
     assert time.monotonic() - t0 < 60
     assert not left_behind(p.tag, wait=1.0)
+
+
+def test_an_interrupt_raised_inside_a_finalizer_is_raised_again_outside(capfd):
+    """A signal handled while a __del__ (or a weakref callback) runs: Python prints the exception
+    as "Exception ignored in ..." and carries on; it is raised again, from the code around."""
+    from validate.interrupt import Interrupted, handled
+
+    class Finalized:
+        def __del__(self):
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):  # the handler runs in here
+                pass
+
+    before, t0 = signal.getsignal(signal.SIGTERM), time.monotonic()
+    with pytest.raises(Interrupted) as info:
+        with handled():
+            Finalized()
+            while time.monotonic() - t0 < 10:
+                pass
+    assert info.value.signum == signal.SIGTERM and time.monotonic() - t0 < 2
+    assert "Exception ignored" not in capfd.readouterr().err
+    assert signal.getsignal(signal.SIGTERM) == before  # restored

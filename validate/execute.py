@@ -206,7 +206,8 @@ class Local:
                                    initializer=interrupt.worker)
 
     def submit(self, fn, *args):
-        return self.pool.submit(fn, *args)
+        with interrupt.deferred():  # a worker it starts gets no signal before its initializer
+            return self.pool.submit(fn, *args)
 
     def restart(self):
         """Kill every worker (a hung task cannot be stopped alone) and start a fresh pool."""
@@ -214,11 +215,9 @@ class Local:
         self.pool = self._new()
 
     def kill(self):
-        """Kill every worker with all it started (engine children, mpiexec and its ranks)."""
+        """End every worker with all it started (engine children, mpiexec and its ranks)."""
         procs = list((self.pool._processes or {}).values())
-        for p in procs:
-            if p.is_alive():
-                interrupt.kill_tree(p.pid)
+        interrupt.end_workers(procs)
         self.pool.shutdown(wait=False, cancel_futures=True)
         for p in procs:
             p.join(5)

@@ -7,27 +7,33 @@ both, and the command exits 128 + the signal's number (130, 143) with one line. 
 also noted, because an extension may swallow the exception: numba turns a KeyboardInterrupt
 raised while it boxes a kernel's result into "SystemError: CPUDispatcher(...) returned a result
 with an exception set", which would otherwise become an error row. A task or plan that ends
-after a noted signal has no result (`check`). A second signal while the first is being handled
-is only noted, so that the finished rows still get written.
+after a noted signal has no result (`check`). One raised where Python cannot pass it on (a
+weakref callback, a __del__) is raised again a moment later. A second signal while the first is
+being handled is only noted, so that the finished rows still get written.
 
-A worker process ignores SIGINT (the main process stops it) and on SIGTERM ends its own
-descendants before it exits (`worker`). `kill_tree` ends a process and every descendant,
-whatever session or process group it put itself in (mpiexec's proxy and each of its ranks sit
-in a session of their own, out of reach of a process-group kill): it freezes the tree from the
-top down with SIGSTOP, so that nothing forks away meanwhile, then kills it. `run` is
-subprocess.run for external programs (mpiexec, lmp, bgolly, plug-ins) that ends the program's
-tree on a timeout or an interrupt.
+A worker process or engine child ignores SIGINT (the main process stops it) and on SIGTERM
+ends its own descendants before it exits (`worker`, `end_workers`); it starts with both signals
+blocked (`deferred`), so that none lands in its start-up. `kill_tree` ends a process and every
+descendant, whatever session or process group it put itself in (mpiexec's proxy and each of its
+ranks sit in a session of their own, out of reach of a process-group kill): it freezes the tree
+from the top down with SIGSTOP, so that nothing forks away meanwhile, then kills it.
+`run_program` is subprocess.run for external programs (mpiexec, lmp, bgolly, plug-ins) that
+ends the program's tree on a timeout or an interrupt.
 """
 from __future__ import annotations
 
+import multiprocessing.connection
+import multiprocessing.util
 import os
 import signal
 import subprocess
+import sys
 import threading
+import time
 from contextlib import contextmanager
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-_NOTED = {"signum": 0}
+_NOTED = {"signum": 0, "armed": False}
 
 
 class Interrupted(KeyboardInterrupt):
@@ -42,9 +48,28 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _on_signal(signum, frame):
-    if not _NOTED["signum"]:
-        _NOTED["signum"] = signum
-        raise Interrupted(signum)
+    _NOTED["signum"] = _NOTED["signum"] or signum
+    if _NOTED["armed"]:
+        _NOTED["armed"] = False
+        raise Interrupted(_NOTED["signum"])
+
+
+def _unraisable(hook):
+    def on(u):
+        if not isinstance(u.exc_value, Interrupted):
+            return hook(u)
+        # raised where Python cannot pass it on (a weakref callback, a __del__, a ctypes callback):
+        # raise it again from the code around, by the same signal a moment later (not from in here)
+        _NOTED["armed"] = True
+        t = threading.Timer(0.05, _again, (u.exc_value.signum,))
+        t.daemon = True
+        t.start()
+    return on
+
+
+def _again(signum):
+    if _NOTED["armed"]:  # still unraised, and still in `handled`
+        os.kill(os.getpid(), signum)
 
 
 @contextmanager
@@ -54,8 +79,9 @@ def handled():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    saved = {s: signal.getsignal(s) for s in SIGNALS}
-    _NOTED["signum"] = 0
+    saved, hook = {s: signal.getsignal(s) for s in SIGNALS}, sys.unraisablehook
+    _NOTED.update(signum=0, armed=True)
+    sys.unraisablehook = _unraisable(hook)
     for s, h in saved.items():
         if h is not signal.SIG_IGN:
             signal.signal(s, _on_signal)
@@ -64,7 +90,8 @@ def handled():
     finally:
         for s, h in saved.items():
             signal.signal(s, h)
-        _NOTED["signum"] = 0
+        sys.unraisablehook = hook
+        _NOTED.update(signum=0, armed=False)
 
 
 def check():
@@ -78,17 +105,49 @@ def status(e: KeyboardInterrupt) -> int:
     return 128 + getattr(e, "signum", signal.SIGINT)
 
 
+@contextmanager
+def deferred():
+    """SIGINT and SIGTERM blocked while the block runs (they arrive after it). A process started
+    in it inherits the mask, so that neither lands in its start-up, before `worker` has set what
+    they do there (a KeyboardInterrupt traceback on stderr otherwise)."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def worker():
-    """In a worker process (a pool initializer): Ctrl-C is the main process's to handle; SIGTERM
-    (a whole process group signalled, or the pool ending a broken worker) ends this process with
-    everything it started."""
+    """In a worker or engine child (a pool initializer; started under `deferred`): Ctrl-C, which
+    a terminal sends its whole process group, is the main process's to handle; SIGTERM (a process
+    group signalled, the pool ending a broken worker) ends this process with all it started."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _end_worker)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
 
 
 def _end_worker(signum, frame):
     kill_tree(os.getpid(), itself=False)
-    os._exit(128 + signum)
+    try:  # what exit would run: the semaphores this process made are removed (else the resource
+        multiprocessing.util._run_finalizers(0)  # tracker warns of leaks on stderr), kept children shut
+    finally:
+        os._exit(128 + signum)
+
+
+def end_workers(procs, grace: float = 1.0):
+    """End worker processes (multiprocessing.Process) with everything they started: what each
+    started at once, each worker by SIGTERM (`worker`: it removes its semaphores), by SIGKILL with
+    its tree when it has not gone within `grace` s (a task in a compiled kernel notices no signal)."""
+    procs = [p for p in procs if p.is_alive()]
+    for p in procs:
+        kill_tree(p.pid, itself=False)
+        _send(p.pid, signal.SIGTERM)
+    deadline, left = time.monotonic() + grace, {p.sentinel: p for p in procs}
+    while left and time.monotonic() < deadline:
+        for s in multiprocessing.connection.wait(list(left), deadline - time.monotonic()):
+            left.pop(s)
+    for p in left.values():
+        kill_tree(p.pid)
 
 
 def _children() -> dict[int, list[int]]:
@@ -133,7 +192,7 @@ def kill_tree(pid: int, itself: bool = True):
             _send(p, signal.SIGKILL)
 
 
-def run(argv, timeout: float | None = None, **kw) -> subprocess.CompletedProcess:
+def run_program(argv, timeout: float | None = None, **kw) -> subprocess.CompletedProcess:
     """subprocess.run(argv, capture_output=True, text=True, ...) in a session of its own, whose
     process tree is killed when the call ends early: TimeoutExpired after timeout seconds, an
     interrupt, any error here."""

@@ -9,7 +9,7 @@ import traceback
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
-from ..interrupt import kill_tree
+from ..interrupt import deferred, kill_tree, worker
 
 
 class EngineError(RuntimeError):
@@ -42,14 +42,18 @@ _KEPT: dict = {}  # name -> {"pool", "calls", "pid"}
 
 def _pool(keep):
     if not keep:
-        return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+        return _new_pool()
     k = _KEPT.get(_name(keep))
     if k is None or k["pid"] != os.getpid() or k["calls"] >= KEEP_CALLS:
         discard(keep)
-        k = _KEPT[_name(keep)] = dict(pool=ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")),
-                                      calls=0, pid=os.getpid())
+        k = _KEPT[_name(keep)] = dict(pool=_new_pool(), calls=0, pid=os.getpid())
     k["calls"] += 1
     return k["pool"]
+
+
+def _new_pool():
+    # the child ignores Ctrl-C (its parent kills it) and dies with what it started on SIGTERM
+    return ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"), initializer=worker)
 
 
 def _discard_all():
@@ -103,7 +107,8 @@ def run_isolated(fn, *args, timeout: float | None = None, keep: bool | str = Fal
     timeout = DEFAULT_TIMEOUT if timeout is None else timeout
     pool = _pool(keep)
     try:
-        future = pool.submit(_call, fn, args)
+        with deferred():  # no signal in the child's start-up
+            future = pool.submit(_call, fn, args)
         try:
             out = future.result(timeout=timeout)
         except BrokenProcessPool:

@@ -40,7 +40,7 @@ from reference.scene import thaw
 from reference.schema import SceneError
 from reference.trajectory import Trajectory
 from . import Adapter
-from ..interrupt import run
+from ..interrupt import run_program
 from .child import DEFAULT_TIMEOUT, EngineError
 
 
@@ -114,7 +114,7 @@ def _call(command, scene, work: Path, out: Path | None, timeout: float):
     argv = [str(a).format(**subst) for a in command]
     env = dict(os.environ, PARTIVAL_SCENE=subst["scene"], PARTIVAL_OUT=subst["out"], PARTIVAL_NP=np_)
     try:
-        return run(argv, cwd=work, env=env, timeout=timeout)
+        return run_program(argv, cwd=work, env=env, timeout=timeout)
     except subprocess.TimeoutExpired:
         raise EngineError(f"{argv[0]} did not finish within {timeout:g} s (stopped)") from None
     except OSError as e:

@@ -25,7 +25,7 @@ import numpy as np
 
 from reference.trajectory import Trajectory
 from . import Adapter, register
-from ..interrupt import run
+from ..interrupt import run_program
 
 RULES_DIRS = ("/usr/share/golly/Rules", "/usr/local/share/golly/Rules")
 BBM_RULE = "BBM-Margolus-emulated"
@@ -162,7 +162,7 @@ def _run(scene):
             write_input(inp, cells, rule, pos)
             step = [] if torus else ["-i", str(tm["sample_every"])]  # a bounded grid steps by 1
             cmd = [bgolly(), "-a", "HashLife", "-m", str(tm["steps"]), *step, "-o", str(out), str(inp)]
-        res = run(cmd, timeout=3600, cwd=d)
+        res = run_program(cmd, timeout=3600, cwd=d)
         if res.returncode != 0 or not out.exists():
             raise RuntimeError(f"bgolly failed ({res.returncode}): {res.stderr.strip()[-400:] or res.stdout[-400:]}")
         xs, ys, vs = read_macrocell(out.read_text())

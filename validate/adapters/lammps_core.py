@@ -88,7 +88,7 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
     import subprocess
     import tempfile
     from .child import DEFAULT_TIMEOUT, EngineError
-    from ..interrupt import run
+    from ..interrupt import run_program
     with tempfile.TemporaryDirectory(prefix="partival-mpi-") as d:
         spec, out = os.path.join(d, "spec.json"), os.path.join(d, "out.npz")
         with open(spec, "w") as f:
@@ -96,7 +96,7 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
         cmd = [os.path.join(sys.prefix, "bin", "mpiexec"), "-n", str(np_), sys.executable, "-m",
                "validate.adapters.lammps_mpi", spec, out]
         try:
-            p = run(cmd, env=mpi_env(), timeout=DEFAULT_TIMEOUT if timeout is None else timeout)
+            p = run_program(cmd, env=mpi_env(), timeout=DEFAULT_TIMEOUT if timeout is None else timeout)
         except subprocess.TimeoutExpired:
             raise EngineError(f"LAMMPS on {np_} MPI ranks did not finish within {timeout} s (killed)") from None
         if p.returncode != 0 or not os.path.exists(out):

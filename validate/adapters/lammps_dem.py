@@ -24,7 +24,7 @@ from reference.dem import System, built_terms, resources
 from reference.preflight import check_resources
 from reference.trajectory import Trajectory
 from ..cases import ROOT
-from ..interrupt import run
+from ..interrupt import run_program
 from ..results import atomic_write
 from .child import EngineError
 from .lammps_core import NAN_GUARD, dump_frames, ranks, run_script
@@ -214,8 +214,8 @@ def _mpi(inp: Path, np_: int, dump: Path, n: int) -> dict:
         [str(Path(sys.prefix) / "lib"), os.environ.get("LD_LIBRARY_PATH", "")]))
     if dump.exists():
         dump.unlink()
-    proc = run([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
-                "-screen", "none", "-nocite"], cwd=inp.parent, env=env)
+    proc = run_program([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
+                        "-screen", "none", "-nocite"], cwd=inp.parent, env=env)
     if proc.returncode != 0 or not dump.exists():
         tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
         raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")

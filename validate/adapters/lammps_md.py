@@ -30,7 +30,7 @@ from reference.md import System
 from reference.scene import thaw
 from reference.trajectory import Trajectory
 from ..cases import ROOT
-from ..interrupt import run
+from ..interrupt import run_program
 from ..results import atomic_write
 from . import effects_outside
 from .child import EngineError, run_isolated
@@ -204,8 +204,8 @@ def _mpi(inp: Path, np_: int, dump: Path, n: int, stem: Path) -> dict:
     for f in (dump, thermo_file, rdf_file):
         if f.exists():
             f.unlink()
-    proc = run([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
-                "-screen", "none", "-nocite"], cwd=inp.parent, env=env)
+    proc = run_program([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
+                        "-screen", "none", "-nocite"], cwd=inp.parent, env=env)
     if proc.returncode != 0 or not dump.exists():
         tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
         raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")

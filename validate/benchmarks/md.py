@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import benchmark
-from ..interrupt import run
+from ..interrupt import run_program
 
 
 def bench_scene(cells: int, steps: int):
@@ -77,8 +77,8 @@ def lammps_mpi(scene, steps, ranks=2) -> float:
     with tempfile.TemporaryDirectory() as tmp:
         inp, log = Path(tmp) / "bench.in", Path(tmp) / "log.lammps"
         inp.write_text("\n".join(lines + ["run 0 post no", f"run {steps} pre no"]) + "\n")
-        proc = run([str(mpiexec), "-n", str(ranks), str(lmp), "-in", str(inp), "-log", str(log),
-                    "-screen", "none", "-nocite"], env=env)
+        proc = run_program([str(mpiexec), "-n", str(ranks), str(lmp), "-in", str(inp), "-log", str(log),
+                            "-screen", "none", "-nocite"], env=env)
         text = log.read_text() if log.exists() else ""
     loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs", text)
     if proc.returncode != 0 or len(loops) < 2:
