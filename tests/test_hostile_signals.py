@@ -190,6 +190,32 @@ def test_a_stopped_report_keeps_the_finished_cases_and_leaves_no_process(tmp_pat
     assert not (tmp_path / "out" / "index.html").exists()
 
 
+# A run past a time limit is killed with its whole tree: the task's worker (--timeout), mpiexec
+# and its ranks (PARTIVAL_ENGINE_TIMEOUT on MPI ranks), the kept LAMMPS child (on one rank).
+# (id, arguments, environment); each row's error names the limit of 3 s
+TIMED_OUT = [
+    ("task-timeout-mpi", ["--np", "2", "--timeout", "3"], {}),
+    ("engine-timeout-mpi", ["--np", "2"], {"PARTIVAL_ENGINE_TIMEOUT": "3"}),
+    ("engine-timeout-child", [], {"PARTIVAL_ENGINE_TIMEOUT": "3"}),
+]
+
+
+@pytest.mark.parametrize("args, env", [r[1:] for r in TIMED_OUT], ids=[r[0] for r in TIMED_OUT])
+def test_a_run_past_its_time_limit_is_killed_with_all_it_started(tmp_path, args, env):
+    store = tmp_path / "s"
+    p = start(["run", "peridynamics.wave", "--engine", "lammps", "--json", *args], store,
+              env={"PARTIVAL_MAX_RANKS": "2", **env})
+    try:
+        out, err = finish(p, timeout=300)
+    finally:
+        left = left_behind(p.tag)
+    assert p.returncode == 1 and "Traceback" not in err, (p.returncode, err)
+    row = json.loads(out)
+    assert row["status"] == "error" and "did not finish within 3 s" in row["error"], row
+    assert not left, left
+    assert [r["status"] for r in stored(store)] == ["error"]
+
+
 # A scene whose time is spent in one compiled kernel that returns arrays (peridynamics'
 # pmb_force, ~80 % of the run here): numba turns a KeyboardInterrupt raised while it boxes them
 # into "SystemError: CPUDispatcher(...) returned a result with an exception set" (half the
@@ -271,7 +297,8 @@ RANKS = [
 ]
 
 
-@pytest.mark.parametrize("args, env, words", [r[:3] for r in RANKS], ids=[" ".join(r[0][:2] + r[0][-2:]) for r in RANKS])
+@pytest.mark.parametrize("args, env, words", [r[:3] for r in RANKS],
+                         ids=[" ".join(r[0][:2] + r[0][-2:]) for r in RANKS])
 def test_np_above_the_rank_budget_is_refused_before_any_work(tmp_path, args, env, words):
     store = tmp_path / "s"
     t0 = time.monotonic()

@@ -15,6 +15,7 @@ import sys
 from reference.schema import SceneError
 from reference.scene import parse_set
 from . import cases
+from .interrupt import handled, held, status
 from .results import Store
 
 
@@ -213,10 +214,9 @@ def cmd_run(args) -> int:
                  for w in work]
         try:
             _in_order(session, plans, rows, lambda r: _emit([r], args.json, _human_run))
-        except KeyboardInterrupt:
-            store.record([dict(r, kind="run") for r in rows], "run")
-            raise
-    store.record([dict(r, kind="run") for r in rows], "run")
+        finally:  # also on Ctrl-C or SIGTERM: every finished row is kept
+            with held():
+                store.record([dict(r, kind="run") for r in rows], "run")
     if any(r.get("bad_input") for r in rows):
         for r in rows:
             if r.get("bad_input") and not args.json:
@@ -276,15 +276,15 @@ def _measure(args, plan, kind, human) -> int:
                      reason=f"the case declares no {TABLES[kind]} table")
                 for e in ([x for x in engines if x] or ["reference"])]
         _emit(rows, args.json, line)
+        store.record([dict(r, kind=kind) for r in rows], kind)
     else:
         with _session(args, store) as session:
             try:
                 _in_order(session, [plan(scene, session.key)], rows, lambda r: _emit([r], args.json, line),
                           timing=kind == "workprecision")
-            except KeyboardInterrupt:
-                store.record([dict(r, kind=kind) for r in rows], kind)
-                raise
-    store.record([dict(r, kind=kind) for r in rows], kind)
+            finally:  # also on Ctrl-C or SIGTERM
+                with held():
+                    store.record([dict(r, kind=kind) for r in rows], kind)
     return 0 if all(r.get("passed", True) for r in rows) else 1
 
 
@@ -382,7 +382,6 @@ def cmd_cost(args) -> int:
 
 
 def main(argv=None) -> int:
-    from .interrupt import handled, status
     args = _parser().parse_args(argv)
     try:
         with handled():  # SIGTERM takes Ctrl-C's path (validate.interrupt)

@@ -9,7 +9,8 @@ raised while it boxes a kernel's result into "SystemError: CPUDispatcher(...) re
 with an exception set", which would otherwise become an error row. A task or plan that ends
 after a noted signal has no result (`check`). One raised where Python cannot pass it on (a
 weakref callback, a __del__) is raised again a moment later. A second signal while the first is
-being handled is only noted, so that the finished rows still get written.
+being handled, or one during a store write (`held`), is only noted, so that the finished rows
+still get written.
 
 A worker process or engine child ignores SIGINT (the main process stops it) and on SIGTERM
 ends its own descendants before it exits (`worker`, `end_workers`); it starts with both signals
@@ -92,6 +93,19 @@ def handled():
             signal.signal(s, h)
         sys.unraisablehook = hook
         _NOTED.update(signum=0, armed=False)
+
+
+@contextmanager
+def held():
+    """A signal while the block runs (a store write) is raised once it has run."""
+    armed, _NOTED["armed"] = _NOTED["armed"], False
+    try:
+        yield
+    finally:
+        _NOTED["armed"] = armed
+        if armed and _NOTED["signum"]:
+            _NOTED["armed"] = False
+            raise Interrupted(_NOTED["signum"])
 
 
 def check():

@@ -95,10 +95,12 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
             json.dump(dict(setup=setup, chunks=chunks, steps=steps, gather=gather), f)
         cmd = [os.path.join(sys.prefix, "bin", "mpiexec"), "-n", str(np_), sys.executable, "-m",
                "validate.adapters.lammps_mpi", spec, out]
+        limit = DEFAULT_TIMEOUT if timeout is None else timeout
         try:
-            p = run_program(cmd, env=mpi_env(), timeout=DEFAULT_TIMEOUT if timeout is None else timeout)
+            p = run_program(cmd, env=mpi_env(), timeout=limit)
         except subprocess.TimeoutExpired:
-            raise EngineError(f"LAMMPS on {np_} MPI ranks did not finish within {timeout} s (killed)") from None
+            raise EngineError(f"LAMMPS on {np_} MPI ranks did not finish within {limit:g} s (killed; "
+                              "PARTIVAL_ENGINE_TIMEOUT sets the limit)") from None
         if p.returncode != 0 or not os.path.exists(out):
             tail = " | ".join((p.stdout + p.stderr).strip().splitlines()[-4:])
             raise EngineError(f"LAMMPS on {np_} MPI ranks failed (exit {p.returncode}): {tail}")

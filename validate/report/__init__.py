@@ -19,6 +19,7 @@ from tqdm import tqdm
 from reference.schema import SceneError
 from .. import cases
 from ..cases import ROOT
+from ..interrupt import held
 from ..results import Store, atomic_write
 from . import figures
 from .env import environment
@@ -128,19 +129,20 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
         if not only:
             phases.insert(1, cost_pages.judge_phase(quick, session))  # untimed: in the parallel part
             phases.append(cost_pages.phase(quick, store, session, cost_rows))
+        finished = False
         try:
             run_phases(session, phases, beside=timing == "beside")
             if not only:
                 cost_rows = cost_pages.finish(cost_rows, quick, store)
-        except KeyboardInterrupt:
-            rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
-            store.record(rows, "report (interrupted)")
-            raise
+            finished = True
+        finally:  # also on Ctrl-C or SIGTERM: every finished row is kept
+            with held():
+                all_rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
+                all_rows += cost_rows if finished else []
+                run_id = store.record(all_rows, ("report --quick" if quick else "report") if finished
+                                      else "report (interrupted)")
         kind = session.kind
         hits = (session.cache.hits, session.cache.ran) if session.cache else None
-    all_rows = _ordered(ids, done, timed) + [dict(b, kind="bench") for b in bench]
-    all_rows += cost_rows
-    run_id = store.record(all_rows, "report --quick" if quick else "report")
     env = dict(environment(), executor=kind, timing=timing if jobs > 1 or scheduler else "alone")
     t_pages = time.perf_counter()
     _DRAWS.update(defer=True, todo=[])
