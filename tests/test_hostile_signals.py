@@ -111,7 +111,8 @@ def finish(p, timeout=90):
 QUICK_PD = ["mass_spring.harmonic", "peridynamics.wave", "--quick", "--json"]
 
 # (id, arguments, rows to wait for on stdout, then a process that has this word in its command
-# line at this depth (its tagged ancestors), the signal, to whom, the exit status)
+# line at this depth (its tagged ancestors) and (0.3 s or) this long, the signal, to whom, the
+# exit status)
 STOPPED_RUNS = [
     # the third row (LAMMPS) runs in this process's kept LAMMPS child
     ("run-j1-sigterm-main", ["run", *QUICK_PD], 2, ("", 1), signal.SIGTERM, "main", 143),
@@ -128,6 +129,11 @@ STOPPED_RUNS = [
                                "--json", "-j", "2"], 0, ("lammps_mpi", 3), signal.SIGTERM, "main", 143),
     ("run-mpi-pd-sigint", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
                            "--json"], 0, ("lammps_mpi", 2), signal.SIGINT, "group", 130),
+    # the studies: convergence levels on two workers, stability probes in this process
+    ("converge-j2-sigterm-group", ["converge", "dem.hooke_wall", "--quick", "--engine", "lammps", "--json",
+                                   "-j", "2"], 0, ("", 2), signal.SIGTERM, "group", 143),
+    ("stability-j1-sigterm-main", ["stability", "lbm.stability", "--json"], 0, ("", 0, 3.0), signal.SIGTERM,
+     "main", 143),
 ]
 
 
@@ -138,8 +144,8 @@ def test_a_stopped_run_keeps_its_rows_and_leaves_no_process(tmp_path, args, rows
     p = start(args, store, env={"PARTIVAL_MAX_RANKS": "2"})
     try:
         printed = [p.stdout.readline() for _ in range(rows)]
-        before = wait_for(p.tag, *word)
-        time.sleep(0.3)
+        before = wait_for(p.tag, *word[:2])
+        time.sleep(word[2] if len(word) > 2 else 0.3)
         send(p, sig, whom)
         out, err = finish(p)
     finally:

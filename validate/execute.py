@@ -482,8 +482,11 @@ class _Driver:
                 self._advance(node.parent, node.parent.results)
 
     def _abort(self):
-        for f in list(self.inflight):
-            f.cancel()
+        # a process pool's kill cancels its queue itself; a future cancelled here, beside its
+        # manager thread, is an InvalidStateError traceback there when the pool breaks (3.11)
+        if not isinstance(self.pool, Local):
+            for f in list(self.inflight):
+                f.cancel()
         self.inflight.clear()
         for q in self.ready:
             q.clear()
