@@ -129,11 +129,11 @@ STOPPED_RUNS = [
                                "--json", "-j", "2"], 0, ("lammps_mpi", 3), signal.SIGTERM, "main", 143),
     ("run-mpi-pd-sigint", ["run", "peridynamics.wave", "--quick", "--engine", "lammps", "--np", "2",
                            "--json"], 0, ("lammps_mpi", 2), signal.SIGINT, "group", 130),
-    # the studies: convergence levels on two workers, stability probes in this process
+    # the studies: convergence levels on two workers, work-precision points in this process
     ("converge-j2-sigterm-group", ["converge", "dem.hooke_wall", "--quick", "--engine", "lammps", "--json",
                                    "-j", "2"], 0, ("", 2), signal.SIGTERM, "group", 143),
-    ("stability-j1-sigterm-main", ["stability", "lbm.stability", "--json"], 0, ("", 0, 3.0), signal.SIGTERM,
-     "main", 143),
+    ("workprecision-j1-sigterm-main", ["workprecision", "peridynamics.wave", "--quick", "--json"], 0, ("", 0, 3.0),
+     signal.SIGTERM, "main", 143),
 ]
 
 

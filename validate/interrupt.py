@@ -148,7 +148,7 @@ def _end_worker(signum, frame):
         os._exit(128 + signum)
 
 
-def end_workers(procs, grace: float = 1.0):
+def end_workers(procs, grace: float = 3.0):
     """End worker processes (multiprocessing.Process) with everything they started: what each
     started at once, each worker by SIGTERM (`worker`: it removes its semaphores), by SIGKILL with
     its tree when it has not gone within `grace` s (a task in a compiled kernel notices no signal)."""
