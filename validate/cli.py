@@ -11,12 +11,13 @@ import json
 import math
 import os
 import sys
+from pathlib import Path
 
 from reference.schema import SceneError
 from reference.scene import parse_set
 from . import cases
 from .interrupt import handled, held, status
-from .results import Store
+from .results import Store, unusable
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -157,12 +158,20 @@ def _engines(names) -> list[str]:
     return list(names or ())
 
 
-def _store(args) -> Store:
-    store = Store(args.store)
-    reason = store.unusable()
+def _folder(option: str, given: str | None, default, what: str):
+    """The folder an option names (`default` where it is left out), refused (SceneError naming
+    the option) before any work where it is empty, not a folder or cannot be written."""
+    if given is not None and not given.strip():
+        raise SceneError(option, "", f"an empty path names no folder (without the option: {default})")
+    path = Path(given) if given is not None else Path(default)
+    reason = unusable(path, what)
     if reason:
-        raise SceneError("--store", "", reason)
-    return store
+        raise SceneError(option, "", reason)
+    return path
+
+
+def _store(args) -> Store:
+    return Store(_folder("--store", args.store, Store().root, "results store"))
 
 
 def _sets(args) -> dict:
@@ -196,7 +205,7 @@ def _human_run(r):
 
 
 def cmd_run(args) -> int:
-    from .runner import case_plan
+    from .runner import case_plan, refusals
 
     engines, store = _engines(args.engine), _store(args)
     rows, work = [], []
@@ -208,6 +217,13 @@ def cmd_run(args) -> int:
                              notes=[], error=str(e), bad_input=True))
             continue
         work += [(scene, engine) for engine in engines or scene.engines]
+    refused = refusals(work, args.unsafe)  # every file and run vetted before any runs
+    if refused:
+        _emit(refused, args.json, _human_run)
+        store.record([dict(r, kind="run") for r in refused], "run")
+        if not args.json:
+            print("\n".join(f"partival: {r['error']}" for r in refused), file=sys.stderr)
+        return 2
     with _session(args, store) as session:
         key = _run_key(session, args.unsafe) if session.cache is not None else None
         plans = [_given(w) if isinstance(w, dict) else case_plan(w[0], w[1], args.unsafe, key=key)
@@ -278,10 +294,11 @@ def _measure(args, plan, kind, human) -> int:
         _emit(rows, args.json, line)
         store.record([dict(r, kind=kind) for r in rows], kind)
     else:
-        with _session(args, store) as session:
+        from . import progress
+        with _session(args, store) as session, progress.bar(f"{scene.id} {kind}") as bar:
             try:
                 _in_order(session, [plan(scene, session.key)], rows, lambda r: _emit([r], args.json, line),
-                          timing=kind == "workprecision")
+                          timing=kind == "workprecision", **progress.hooks(bar))
             finally:  # also on Ctrl-C or SIGTERM
                 with held():
                     store.record([dict(r, kind=kind) for r in rows], kind)
@@ -349,26 +366,23 @@ def cmd_effects(args) -> int:
 def cmd_report(args) -> int:
     from .report import build
 
-    return build(out=args.out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
-                 scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
-                 reuse=not args.no_cache, timing=args.timing)
+    out = _folder("--out", args.out, cases.ROOT / "reports", "report folder")
+    try:
+        return build(out=out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
+                     scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
+                     reuse=not args.no_cache, timing=args.timing)
+    except OSError as e:  # the disk filled up while the pages were written (after the rows were kept)
+        if not e.filename or out.resolve() not in Path(e.filename).resolve().parents:
+            raise
+        raise SceneError("--out", "", f"cannot write {e.filename}: {e.strerror}; the rows are kept in the "
+                                      "results store") from None
 
 
 def cmd_engines(args) -> int:
-    from .adapters import ENGINES, methods_of, version_of, GROUP
-    import importlib
+    from .adapters import ENGINES, GROUP, describe
     ENGINES.load()
-    rows = []
-    for name in sorted(ENGINES):
-        a = ENGINES[name]
-        probe = getattr(importlib.import_module(a.run.__module__), "available", None)
-        reason = ENGINES.broken.get(name) or (probe() if callable(probe) else None)
-        version = version_of(a)
-        if reason is None and version.endswith("not installed"):
-            reason = f"{version} (the engine's package is missing)"
-        rows.append(dict(name=name, version=version, methods=methods_of(a), origin=ENGINES.origin.get(name),
-                         available=reason is None, reason=reason, doc=a.doc))
-    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version']:58s} {','.join(r['methods']) or '-':32s} "
+    rows = [describe(name) for name in sorted(ENGINES)]
+    _emit(rows, args.json, lambda r: f"{r['name']:14s} {r['version'] or '-':58s} {','.join(r['methods']) or '-':32s} "
                                       f"{r['origin']}" + (f"  [n/a: {r['reason']}]" if r["reason"] else ""))
     if not args.json:
         print(f"(engines from other packages register under the entry-point group {GROUP!r})", file=sys.stderr)

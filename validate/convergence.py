@@ -7,15 +7,22 @@ from reference.scene import thaw
 from . import adapters
 from .execute import Inline, Task, drive, value
 from .observables import observe
-from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all
+from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all, vet_study
 
 
 def fit_order(values, errors) -> tuple[float, list[float]]:
-    """Least-squares slope of log(error) against log(value), and the pairwise slopes."""
-    lv, le = np.log(np.asarray(values, float)), np.log(np.asarray(errors, float))
-    slope = float(np.polyfit(lv, le, 1)[0])
-    pairwise = [float(x) for x in np.diff(le) / np.diff(lv)]
-    return slope, pairwise
+    """Least-squares slope of log(error) against log(value) over the valid points (value and
+    error finite and > 0), and the pairwise slopes; the slope is NaN (null in the JSON, named
+    under nonfinite) with fewer than two distinct valid values: a line through one point is
+    no order."""
+    v, e = np.asarray(values, float), np.asarray(errors, float)
+    ok = np.isfinite(v) & np.isfinite(e) & (v > 0) & (e > 0)
+    with np.errstate(all="ignore"):
+        lv, le = np.log(v), np.log(e)
+        pairwise = [float(x) for x in np.diff(le) / np.diff(lv)]
+    if len(set(v[ok])) < 2:
+        return float("nan"), pairwise
+    return float(np.polyfit(lv[ok], le[ok], 1)[0]), pairwise
 
 
 def level_error(s, engine: str, study, unsafe: bool = False) -> float:
@@ -34,7 +41,7 @@ def converge(scene, engine: str = "reference", unsafe: bool = False) -> list[dic
 def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=None):
     """The plan (validate.execute) of converge(): every level of every study is one task."""
     rows, planned = [], []
-    for study in scene.convergence:
+    for i, study in enumerate(scene.convergence):
         name = study["name"] or study["quantity"]
         base = scene.override(dict(study["set"]))
         reason = adapters.get(engine).supports(base) or unsupported(base, study)
@@ -43,6 +50,9 @@ def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=No
             continue
         scenes = [base.override({study["parameter"]: v}) for v in study["values"]]
         vet_all(scenes, unsafe)  # every level refused or accepted before the first runs
+        judged = [s.override(dict(study["against_set"])) for s in scenes] if study.get("against") else []
+        vet_study(scene.path, [f"convergence.{i}.values"], [(s, 1) for s in scenes + judged],
+                  f"{len(scenes)} levels" + (" and their judges' runs" if judged else ""))
         spec = thaw(study)
         tasks = [Task(level_error, (s, engine, spec, unsafe), label=f"{scene.id} [{engine}] {name} {v:g}",
                       key=key("convergence", s, [engine, *sorted(compared_with(study))], spec,
@@ -66,10 +76,16 @@ def _row(scene, engine, study, errors) -> dict:
     # negative one (rows, particles per length)
     pick = np.argmin if study["expected_order"] > 0 else np.argmax
     finest = errors[int(pick(np.asarray(study["values"])))]
-    return dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
-                parameter=study["parameter"], values=list(study["values"]), errors=errors,
-                quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
-                expected_order=study["expected_order"], tolerance=study["tolerance"],
-                finest_error=finest, max_error=study["max_error"],
-                passed=bool(abs(p - study["expected_order"]) <= study["tolerance"]
-                            and finest <= study["max_error"]))
+    row = dict(case=scene.id, engine=engine, name=study["name"] or study["quantity"],
+               parameter=study["parameter"], values=list(study["values"]), errors=errors,
+               quantity=study["quantity"], observed_order=p, pairwise_orders=pairwise,
+               expected_order=study["expected_order"], tolerance=study["tolerance"],
+               finest_error=finest, max_error=study["max_error"],
+               passed=bool(np.isfinite(p) and np.all(np.isfinite(errors))
+                           and abs(p - study["expected_order"]) <= study["tolerance"]
+                           and finest <= study["max_error"]))
+    if not np.isfinite(p):
+        row["reason"] = "no observed order: fewer than two levels with a finite error > 0"
+    elif not np.all(np.isfinite(errors)):
+        row["reason"] = "a level's error is not finite (a NaN is a divergence)"
+    return row

@@ -6,13 +6,13 @@ import json
 import time
 import traceback
 
-from reference.preflight import check_resources, enforce
+from reference.preflight import check_resources, check_study, enforce
 from reference.scene import thaw
 from reference.schema import SceneError
 from reference.trajectory import Diverged
 from . import adapters
 from .adapters.child import EngineError
-from .adapters.reference import preflight, resources
+from .adapters.reference import audit, preflight, resources
 from .analytic import VALUES
 from .checks import evaluate
 from .execute import rebuild
@@ -41,11 +41,38 @@ def vet_all(scenes, unsafe: bool = False):
         vet(s, unsafe)
 
 
+def refusals(work, unsafe: bool = False) -> list[dict]:
+    """The bad-input rows of a command's planned (scene, engine) runs, found before any runs:
+    vet() of every override set case_plan would run (each check's `set`, or the scene itself).
+    A dict in `work` is a row already refused (a file that did not load)."""
+    rows = []
+    for w in work:
+        if isinstance(w, dict):
+            rows.append(w)
+            continue
+        scene, engine = w
+        try:
+            vet_all([scene.override(json.loads(k)) for k in groups_of(scene, engine) or [json.dumps({})]], unsafe)
+        except SceneError as e:
+            rows.append(dict(case=scene.id, engine=engine, status="error", checks=[], metrics={}, wall_s=0.0,
+                             notes=[], error=str(e), bad_input=True))
+    return rows
+
+
+def vet_study(path, keys, runs, what: str) -> float:
+    """The study's total work before its first run: runs [(scene, how many times)] estimated by
+    the method's resources() (reference.preflight.check_study); SceneError naming keys[0] above
+    the study budget. Returns the estimated steps."""
+    return check_study(path, keys, [(resources(s), n) for s, n in runs], what)
+
+
 def simulate(scene, engine: str, unsafe: bool = False, fresh: bool = False):
     """vet() the scene, then the engine -> Trajectory (notes: the pre-flight warnings first).
-    fresh: always run the engine (a timed run), never a kept trajectory."""
+    fresh: always run the engine (a timed run), never a kept trajectory. Every engine's
+    trajectory passes the method's audit (Diverged: e.g. a DEM run that gained energy)."""
     notes = vet(scene, unsafe)
     traj = adapters.get(engine).run(scene) if fresh else trajectory(scene, engine)
+    audit(scene, traj)
     traj.meta.setdefault("notes", [])
     traj.meta["notes"] = notes + list(traj.meta["notes"])
     return traj
@@ -211,7 +238,12 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
             for m in ("steps", "setup_s", "run_s"):
                 if m in part["metrics"]:
                     row["metrics"][m] = row["metrics"].get(m, 0) + part["metrics"][m]
-            for c in part["checks"]:
+            for c in part["checks"]:  # a check's non-finite values, named in the row (README)
+                bad = [f"checks.{len(row['checks'])}.{x}" for x in c.get("nonfinite", ())]
+                bad += [f"metrics.{c['quantity']}: {x.partition(': ')[2]}" for x in c.get("nonfinite", ())
+                        if x.startswith("observed:")]
+                if bad:
+                    row["nonfinite"] = row.get("nonfinite", []) + bad
                 row["checks"].append(c)
             row["metrics"].update({k: v for k, v in part["metrics"].items() if k not in ("steps", "setup_s", "run_s")})
             if "failed" in part:

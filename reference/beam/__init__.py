@@ -11,7 +11,8 @@ Statics two ways ([time] solver):
              viscous damping, until the relative residual force sum|F| / sum|f_ext| < tolerance.
 Trajectory: x (2, N, 2) rest and final positions; fields "stations", "curve" (deflection w(x),
 m, positive down) and "deflection" (w at the tip / midspan station); meta: residual, iterations,
-solve_s, floppy (mechanisms of the network, Maxwell counting).
+solve_s, network (the live springs i, j (B,) and the fixed dofs (F,): what the judges count the
+network's mechanisms on).
 """
 from __future__ import annotations
 
@@ -47,7 +48,9 @@ METHOD = fx.method(
                                low_inclusive=True),
             "fea_cells_ref": Field("int", 32, "FEA elements across the height of the converged reference",
                                    low=1, low_inclusive=True),
-            "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study"),
+            "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study "
+                                     "(at least 3 distinct meshes: two differences make an order)", low=1,
+                                     low_inclusive=True),
         },
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
@@ -116,7 +119,7 @@ def _reduced(lat):
 
 def floppy_modes(lat) -> int:
     """Mechanisms of the supported network: free dofs - rank(K_ff) (Maxwell-Calladine count)."""
-    from ..lattices import maxwell_count
+    from ..theory.lattices import maxwell_count
 
     d = lat.x[lat.j] - lat.x[lat.i]
     live = lat.k > 0
@@ -190,15 +193,17 @@ def dynamics(scene, lat, c: float):
 
 
 def resources(scene) -> Resources:
-    """Sites N ~ rows^2 L/H (the sparse stiffness and its LU factors, ~ 600 B a site) and the
-    FEA mesh of geometry.fea_cells (P2, ~ 2 kB a dof with the factors); dynamics steps."""
+    """Sites N ~ rows^2 L/H: the sparse stiffness (~ 600 B a site) and its LU factors, whose
+    fill grows with the band, ~ 130 rows B a site (measured 117 rows at 48 rows and 106 rows at
+    96: 0.12 and 0.9 GB), and the FEA mesh of geometry.fea_cells (P2, ~ 2 kB a dof with the
+    factors); dynamics steps."""
     g = scene.geometry
     rows = round(1.0 / g["row_h"]) if g["row_h"] > 0 else g["rows"]
     sites = float(rows) * float(rows) * g["aspect"]
     cells = max([g["fea_cells"], g["fea_cells_ref"], *g["fea_cells_sweep"]])
     dofs = 2.0 * (2 * cells + 1) * (2 * cells * g["aspect"] + 1)
     steps = float(scene.time["max_steps"]) if scene.time["solver"] == "dynamics" else 0.0
-    lattice, fea = 600.0 * sites, 2e3 * dofs
+    lattice, fea = (600.0 + 130.0 * rows) * sites, 2e3 * dofs
     keys = ("geometry.rows", "geometry.row_h", "geometry.aspect")
     return Resources(lattice + fea, steps, keys if lattice >= fea else ("geometry.fea_cells",) + keys,
                      f"{sites:.3g} lattice sites, {dofs:.3g} FEA dofs", step_keys=("time.max_steps",))
@@ -235,7 +240,8 @@ def simulate(scene) -> Trajectory:
         raise SceneError(scene.path, "effects.diagonal" if scene.geometry["lattice"] == "square" else "effects",
                          _message(e)) from None
     meta = dict(solver=scene.time["solver"], solve_s=solve_s, rows=lat.rows, setup_s=setup, n_sites=lat.n,
-                n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H)
+                n_bonds=int((lat.k > 0).sum()), L=lat.L, H=lat.H,
+                network=dict(i=lat.i[lat.k > 0], j=lat.j[lat.k > 0], fixed=lat.fixed))
     if scene.time["solver"] == "direct":
         u = u_d
         meta.update(run_s=solve_s, steps=0, residual=0.0)

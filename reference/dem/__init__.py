@@ -21,6 +21,7 @@ from .. import effects as fx
 from ..integrators import INTEGRATORS
 from ..schema import Field, nonnegative, positive
 from ..trajectory import Trajectory
+from .system import PARTICLE
 
 METHOD = fx.method(
     "dem", "Discrete elements: contact laws, sorting, pouring", chapter="10.2.1-10.2.5",
@@ -30,7 +31,7 @@ METHOD = fx.method(
             "layout": Field("str", "particles", "particles: listed in `particles`; pour: a "
                             "jittered column dropped under gravity (10.2.4); body: a lattice cut to "
                             "a ball or block (10.2.4), one body", ("particles", "pour", "body")),
-            "particles": Field("tables", [], "[{x = [3], v = [3], radius?, density?}], m, m/s"),
+            "particles": Field("tables", [], item=PARTICLE, doc="[{x = [3], v = [3], radius?, density?}], m, m/s"),
             "radius": positive("default sphere radius R, m", 0.5),
             "density": positive("default density rho, kg/m^3", 1.0),
             "box_lo": Field("floats", [-1e3, -1e3, -1e3], "box lower corner, m"),
@@ -43,7 +44,7 @@ METHOD = fx.method(
             "speed": nonnegative("pour: random initial speed amplitude, m/s", 0.0),
             "seed": Field("int", 0, "pour: random seed"),
             "polydispersity": nonnegative("pour: radii uniform in R (1 +- p)", 0.0),
-            "lattice": Field("str", "sc", "body: lattice of the sites (reference.lattices): simple "
+            "lattice": Field("str", "sc", "body: lattice of the sites (reference.theory.lattices): simple "
                              "cubic, face-centred cubic, hexagonal close packed", ("sc", "fcc", "hcp")),
             "shape": Field("str", "ball", "body: the cut", ("ball", "block")),
             "size": positive("body: ball radius, or the block's largest half-edge, in pitches", 4.1),
@@ -67,6 +68,9 @@ METHOD = fx.method(
             "sample_every": Field("int", 1, "steps between samples", low=0),
             "skin": nonnegative("Verlet-list skin / max radius", 0.3),
             "blowup": Field("float", 1e6, "divergence when E exceeds blowup * max(E0, scale)", low=1.0),
+            "energy_gain": Field("float", 4.0, "divergence when E - E0 exceeds energy_gain * max(|E0|, "
+                                 "scale): a passive contact system cannot gain energy, 4 = (w h)^2 at the "
+                                 "stability limit (reference/dem/limits.py energy_bound)", low=0.0),
             "kernel": Field("str", "numba", "contact loop: numba (compiled, reference/dem/kernels.py) "
                             "or numpy (the array statement of the laws); equal to round-off",
                             ("numba", "numpy")),
@@ -79,7 +83,7 @@ METHOD = fx.method(
 from .system import System, particles  # noqa: E402
 from .model import Model, built_terms, part  # noqa: E402
 from .stepping import run  # noqa: E402
-from .limits import approach_speed, contact_stiffness, preflight, resources  # noqa: E402
+from .limits import approach_speed, audit, contact_stiffness, preflight, resources  # noqa: E402
 
 
 def simulate(scene) -> Trajectory:
@@ -93,7 +97,7 @@ def simulate(scene) -> Trajectory:
     n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
     setup = time.perf_counter() - t0
     t, x, v, w, f, e, budget, run_s = run(model, tm["dt"], n_steps, tm["integrator"], tm["sample_every"],
-                                          tm["blowup"])
+                                          tm["blowup"], tm["energy_gain"])
     fields = {"f": f, "radius": model.sys.R, "mass": model.sys.m, "body": model.sys.body}
     fields.update({f"energy_{k}": b for k, b in budget.items()})
     if model.rotation or model.rigid is not None:

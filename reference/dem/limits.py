@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..integrators import EQUATION, STABLE_H_OMEGA, n_samples
+from ..integrators import EQUATION, STABLE_H_OMEGA, check_sampling, n_samples
 from ..preflight import Limit, Resources, steps_of
+from ..schema import SceneError
+from ..trajectory import Diverged
 from .model import built_terms, part
 from .system import System
 
@@ -83,7 +85,7 @@ def bond_omega(s: System, bond) -> float:
     eigenvalue of M^-1/2 A^T k A M^-1/2, A the compatibility matrix of the bonds (10.2.4)."""
     from scipy.sparse import diags
     from scipy.sparse.linalg import eigsh
-    from ..lattices import compatibility
+    from ..theory.lattices import compatibility
     if len(bond.i) == 0:
         return 0.0
     A = compatibility(s.n, bond.i, bond.j, s.image(s.x0[bond.j] - s.x0[bond.i]))
@@ -97,10 +99,33 @@ def bond_omega(s: System, bond) -> float:
     return float(np.sqrt(max(eigsh(K, k=1, which="LA", return_eigenvectors=False, tol=1e-6, v0=v0)[0], 0.0)))
 
 
+SPEED_KEY = {"particles": "geometry.particles", "pour": "geometry.speed"}
+
+
+def pass_through(scene, s: System, terms) -> None:
+    """SceneError when the fastest approach of free spheres (layouts particles and pour) would
+    overlap by their whole span (R_i + R_j, or R at a wall): the spheres pass through each other
+    (a 10^4 m/s impact) and the contact law, written for overlaps far below R, means nothing."""
+    key = SPEED_KEY.get(scene.geometry["layout"])
+    if key is None or "contact" not in scene.effects:
+        return
+    tangent = part(terms["contact"], "tangent", "its stiffness for the pre-flight stability limit", scene.path)
+    own = float(np.max(np.linalg.norm(s.v0, axis=1))) + fall_speed(scene, s)
+    for m_overlap, _, Rstar, v, wall in _contact_candidates(scene, s, terms):
+        v = own if wall else v  # the sphere's own speed at a wall (the stability limit doubles it)
+        delta, span = float(tangent(m_overlap, Rstar, max(v, 1e-12), wall)[1]), float(s.R.min()) * (1 if wall else 2)
+        if delta >= span:
+            raise SceneError(scene.path, key, f"an approach at {v:.4g} m/s overlaps by {delta:.4g} m, at least "
+                             f"{'the radius R' if wall else 'R_i + R_j'} = {span:.4g} m: the spheres would pass "
+                             f"{'into the wall' if wall else 'through each other'}; the contact law holds for "
+                             "overlaps far below R (lower the speed or stiffen the contact)")
+
+
 def modes(scene):
     """[(w rad/s, zeta, description)] of the stiff modes the scene's terms declare."""
     s = System(scene)
     terms = built_terms(scene, s)
+    pass_through(scene, s, terms)
     out = []
     cs = contact_stiffness(scene, s, terms)
     if cs is not None:
@@ -160,19 +185,82 @@ def count(scene) -> float:
     return density * (volume + 1.0)
 
 
+def reach(scene) -> tuple[float, str]:
+    """(pairs a sphere in its half list at most, the key that sets the list's reach): the reach
+    r_c = max(2 R_max, the pair laws' cutoffs) + skin R_max of reference.dem.model, over spheres
+    no denser than close packing (0.74 of space, radius R_min): 0.74 (r_c / R_min)^3 / 2."""
+    g, fx_ = scene.geometry, scene.effects
+    radii = [p.get("radius", g["radius"]) for p in g["particles"]] or [g["radius"]]
+    spread = g["polydispersity"] if g["layout"] == "pour" else 0.0
+    rmax, rmin = max(radii) * (1 + spread), min(radii) * max(1 - spread, 1e-3)
+    cuts = [(2 * rmax, "time.skin")]
+    if "cohesion" in fx_:
+        cuts.append((fx_["cohesion"].params["cutoff"] * fx_["cohesion"].params["sigma"], "effects.cohesion.cutoff"))
+    if "pair_damping" in fx_:
+        cuts.append((fx_["pair_damping"].params["cutoff"], "effects.pair_damping.cutoff"))
+    base, key = max(cuts)
+    skin = scene.time["skin"] * rmax
+    return 0.37 * ((base + skin) / rmin) ** 3, key if base >= skin else "time.skin"
+
+
 def resources(scene) -> Resources:
     """Memory: the samples of x, v, w and the contact forces (4 S N 3 doubles), the particle
-    arrays (~60 doubles each) and the pair and bond lists (~60 pairs of two ints and histories
-    per particle); steps t_end / dt."""
+    arrays (~60 doubles each) and the pair and bond lists (two ints and histories, 5 doubles a
+    pair: 60 pairs a sphere, or more when the list's reach holds more (reach()); measured a
+    third of this on a 4e4-sphere pour); steps t_end / dt."""
     n, tm = count(scene), scene.time
+    pairs, reach_key = reach(scene)
+    pairs = min(pairs, 0.5 * n)  # a half list holds at most (n - 1) / 2 pairs a sphere
     steps = steps_of(tm["t_end"], tm["dt"])
+    check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     size_key = {"particles": "geometry.particles", "pour": "geometry.n", "body": "geometry.size"}
     key = size_key[scene.geometry["layout"]]
-    per = 12 * samples + 60 + 60 * 5  # doubles per sphere: samples, arrays, pairs and bonds
+    per = 12 * samples + 60 + max(60, pairs) * 5  # doubles per sphere: samples, arrays, pairs and bonds
     bytes_ = 8.0 * n * per
-    # blame the factor further from an ordinary run (1e4 spheres, 100 samples)
+    # blame the factor further from an ordinary run (1e4 spheres, 100 samples, 60 pairs)
     time_keys = ("time.t_end", "time.dt", "time.sample_every")
     keys = (key,) + time_keys if n / 1e4 >= per / (12 * 100 + 360) else time_keys + (key,)
+    if pairs / 60 > max(n / 1e4, samples / 100):
+        keys = (reach_key,) + keys
     return Resources(bytes_, steps, keys, f"{samples:.3g} samples of {n:.3g} spheres",
                      step_keys=("time.dt", "time.t_end"))
+
+
+def energy_bound(e0: float, scale: float, gain: float) -> float:
+    """The most energy a passive DEM run may hold, J: E0 + gain max(|E0|, scale).
+
+    A contact system with walls at rest cannot gain energy (gravity is in E; dashpots and DPD
+    only take it), so any gain is the time step's error. gain = 4 (time.energy_gain) is (w h)^2
+    at the stability limit h w = 2: the spring energy k (v h)^2 / 2 of a contact entered |v| h
+    deep between two steps, over the approach's kinetic energy m* v^2 / 2. The suite's coarsest
+    case (dem.hertz_fast, a 2-step impact at 0.95 of the limit) gains 2.37 E0; a run that gains
+    more (linear contacts at 0.8-0.99 of the limit gain 3.5-14 E0, a 10^4 m/s Hertz impact 8 E0)
+    is no result but a divergence.
+    """
+    return e0 + gain * max(abs(e0), scale)
+
+
+def gained(step: int, time: float, e: float, e0: float, bound: float, gain: float) -> Diverged:
+    """The divergence of a passive run whose energy e passed energy_bound (J)."""
+    return Diverged(step, time, f"energy grew from {e0:.4g} J to {e:.4g} J, past the passive bound "
+                    f"{bound:.4g} J (E0 + {gain:g} max(|E0|, scale), time.energy_gain): a contact "
+                    "system without driven walls cannot gain energy: the time step does not resolve the "
+                    "contacts")
+
+
+def audit(scene, traj) -> None:
+    """Any engine's DEM trajectory against the passive bound (energy_bound, at the samples): raises
+    Diverged at the first sample whose total energy passes E0 + gain max(|E0|, kinetic E0). The
+    energy an engine reports may lack the contact energy (LAMMPS): that only lowers it."""
+    if traj.energy is None or len(traj.energy) < 2:
+        return
+    e, dt = np.asarray(traj.energy, float), float(traj.meta.get("dt") or scene.time["dt"])
+    m = traj.fields.get("mass")
+    k0 = 0.0 if m is None or traj.v is None else 0.5 * float(np.sum(np.asarray(m) * np.sum(traj.v[0] ** 2, 1)))
+    gain = scene.time["energy_gain"]
+    bound = energy_bound(float(e[0]), k0, gain)
+    bad = np.nonzero(~(e <= bound))[0]  # a NaN energy is a divergence too
+    if bad.size:
+        k = int(bad[0])
+        raise gained(int(round(traj.t[k] / dt)), float(traj.t[k]), float(e[k]), float(e[0]), bound, gain)

@@ -59,7 +59,27 @@ def _listed(scene, system):
     v = np.array([_vec3(p["v"], scene, f"geometry.particles.{i}.v") for i, p in enumerate(ps)])
     R = np.array([p["radius"] or g["radius"] for p in ps], float)
     rho = np.array([p["density"] or g["density"] for p in ps], float)
+    _distinct(x, R, system, scene)
     return x, v, R, rho
+
+
+COINCIDENT = 1e-9  # of R_i + R_j: closer than this, a contact's normal dx / |dx| is round-off
+
+
+def _distinct(x, R, system, scene):
+    """Refuse two listed particles at one point (closer than COINCIDENT (R_i + R_j), periodic
+    images included): no contact normal exists there."""
+    from scipy.spatial import cKDTree
+    per, L = system.periodic, system.length
+    u = np.where(per, np.mod(x - system.lo, L), x - x.min(0))
+    u = np.where(per & (u >= L), 0.0, u)  # mod can round up to L
+    box = np.where(per, L, 2 * (u.max(0) + L))  # a box that never wraps a non-periodic axis
+    pairs = cKDTree(u, boxsize=box).query_pairs(COINCIDENT * 2 * float(R.max()), output_type="ndarray")
+    if len(pairs):
+        i, j = sorted(map(int, pairs[0]))
+        raise SceneError(scene.path, f"geometry.particles.{j}.x", f"particle {j} at {x[j].tolist()} m "
+                         f"coincides with particle {i} at {x[i].tolist()} m (closer than {COINCIDENT:g} "
+                         "(R_i + R_j)): their contact has no normal; move one apart")
 
 
 def _pour(scene, system):
@@ -70,6 +90,10 @@ def _pour(scene, system):
     n, R = g["n"], g["radius"]
     if n < 1:
         raise SceneError(scene.path, "geometry.n", "layout 'pour' needs n >= 1")
+    if g["spacing"] <= 0.5:  # a dense start (0.999: validate/benchmarks/dem.py) is fine
+        raise SceneError(scene.path, "geometry.spacing", f"pour: spacing = {g['spacing']:g} diameters; above "
+                         "1/2, or the column's spheres start overlapping by more than R, each centre "
+                         "inside its neighbour, where no contact law holds")
     rng = np.random.default_rng(g["seed"])
     a = g["spacing"] * 2 * R * (1 + g["polydispersity"])
     cols = np.maximum(1, np.floor(system.length[:2] / a).astype(int))
@@ -77,9 +101,10 @@ def _pour(scene, system):
     if system.lo[2] + a * (layers + 0.5) > system.hi[2]:
         raise SceneError(scene.path, "geometry.box_hi", f"the column of {layers} layers does not fit: "
                          f"need box_hi[2] >= {system.lo[2] + a * (layers + 0.5):.6g}")
-    ijk = np.stack(np.meshgrid(np.arange(cols[0]), np.arange(cols[1]), np.arange(layers), indexing="ij"), -1)
-    ijk = ijk.reshape(-1, 3)
-    ijk = ijk[np.argsort(ijk[:, 2], kind="stable")][:n]  # fill layer by layer from the floor
+    # fill layer by layer from the floor, (i, j) in order within a layer: the k-th site, O(n)
+    k = np.arange(n, dtype=np.int64)
+    per_layer = int(cols[0]) * int(cols[1])
+    ijk = np.stack([k % per_layer // cols[1], k % per_layer % cols[1], k // per_layer], 1)
     step = np.array([system.length[0] / cols[0], system.length[1] / cols[1], a])
     x = system.lo + (ijk + 0.5) * step
     jit = (step.min() - 2 * R * (1 + g["polydispersity"])) / 2
@@ -95,9 +120,9 @@ def particles(scene) -> System:
 
 
 def lattice_sites(kind: str, reach: float, a: float):
-    """Sites of a lattice of nearest-neighbour pitch a (reference.lattices, 10.2.4) within
+    """Sites of a lattice of nearest-neighbour pitch a (reference.theory.lattices, 10.2.4) within
     `reach` (m) of a site placed at the origin, in each axis: (M, 3), m."""
-    from .. import lattices
+    from ..theory import lattices
     n = int(np.ceil(reach / a)) + 2
     if kind == "sc":
         x, _ = lattices.simple_cubic(2 * n + 1, 2 * n + 1, 2 * n + 1, a)
@@ -126,7 +151,7 @@ def _body(scene, system):
     if len(x) == 0:
         raise SceneError(scene.path, "geometry.size", "the body holds no lattice site")
     if g["jitter"] > 0:
-        from ..lattices import perturbed
+        from ..theory.lattices import perturbed
         x = perturbed(x, g["jitter"] * R, g["seed"])
     x = x + _vec3(g["centre"], scene, "geometry.centre")
     if g["drop_height"] is not None:  # the lowest point: of the cap's sphere for a smooth surface

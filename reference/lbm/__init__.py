@@ -29,6 +29,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import pressure as lbm_pressure, terms  # noqa: F401 (terms: registers the effect models)
+from ..integrators import check_sampling
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -86,6 +87,10 @@ class Lattice:
         if abs(ny - round(ny)) > 1e-9 or round(ny) < 2:
             raise SceneError(scene.path, "geometry.dx", f"1/dx = {ny:g} must be an integer >= 2")
         self.ny = int(round(ny))
+        vel = scene.initial["velocity"]
+        if len(vel) != 2:
+            raise SceneError(scene.path, "initial.velocity", f"expected 2 numbers (ux, uy) on the "
+                             f"2D lattice D2Q9, got {len(vel)}: {list(vel)}")
         self.nx = int(round(g["aspect"] * self.ny)) + 1 if g["aspect"] > 0 else (g["nx"] or self.ny)
         if "collision" not in scene.effects:
             raise SceneError(scene.path, "effects.collision", "the LBM needs a collision model",
@@ -287,17 +292,20 @@ def max_speed_estimate(scene, lat: Lattice) -> tuple[float, str]:
 
 
 def resources(scene) -> Resources:
-    """Populations f and their post-collision copy (2 x 9 float64 a node), the moments, and the
-    kept samples of rho and u (3 float64 a node each); steps from time.steps or t_viscous."""
+    """Populations f and their post-collision copy (2 x 9 float64 a node), the moments and the
+    kernel's temporaries (36 float64 a node in all: measured 34 on 1e6 nodes), and the kept
+    samples of rho and u (3 float64 a node each, twice at the end: the list and its stack;
+    measured 5 on 22 samples of 1.25e5 nodes); steps from time.steps or t_viscous."""
     g, tm = scene.geometry, scene.time
     ny = 1.0 / g["dx"]
     nx = g["aspect"] * ny + 1 if g["aspect"] > 0 else (g["nx"] or ny)
     tau = scene.effects["collision"].params["tau"] if "collision" in scene.effects else 1.0
     nu = CS2 * abs(tau - 0.5) or 1.0
     steps = float(tm["steps"]) if tm["steps"] > 0 else tm["t_viscous"] * ny * ny / nu
+    check_sampling(scene, steps, steps_from="time.steps" if tm["steps"] > 0 else "time.t_viscous ny^2 / nu")
     samples = (steps // tm["sample_every"] + 2) if tm["sample_every"] else 2
     nodes = nx * ny
-    return Resources(8.0 * nodes * (2 * 9 + 3 + 3 * samples), steps,
+    return Resources(8.0 * nodes * (36 + 6 * samples), steps,
                      ("geometry.dx", "geometry.nx", "geometry.aspect", "time.sample_every"),
                      f"{nodes:.3g} nodes, {samples:.3g} samples",
                      step_keys=("time.steps",) if tm["steps"] > 0 else ("geometry.dx", "time.t_viscous"))

@@ -18,7 +18,8 @@ import numpy as np
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .forces import Model, System, fcc_lattice
 from .. import effects as fx
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, energy_guard, n_samples, sample_steps, start
+from ..integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, energy_guard, n_samples,
+                           sample_steps, start)
 from ..integrators import run as run_steps
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, nonnegative, positive
@@ -104,16 +105,17 @@ def preflight(scene) -> list[Limit]:
 
 
 def resources(scene) -> Resources:
-    """Samples of x and v (S, N, 3) and 5 scalars per sample; per atom about 20 vectors of
-    working arrays and the half list (r_c + skin sphere, 1.3 x the mean count, int32);
+    """Samples of x and v (S, N, 3) and 5 scalars per sample; per atom about 30 vectors of
+    working arrays (measured 27 on 16384 atoms) and the half list (r_c + skin sphere, 1.3 x the mean count, int32);
     the numpy kernel's all-pairs arrays, about 14 floats per pair."""
     g, tm = scene.geometry, scene.time
     n = 4.0 * float(g["cells"]) ** 3
     steps = steps_of(tm["t_end"], tm["dt"])
+    check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     rc = scene.effects["pair"].params["cutoff"] if "pair" in scene.effects else 0.0
     per_atom = 1.3 * 2.0 * np.pi / 3.0 * (rc + tm["skin"]) ** 3 * g["density"] + 8
-    mem = 8.0 * (6 * samples * n + 5 * samples + 60 * n) + 4.0 * n * per_atom
+    mem = 8.0 * (6 * samples * n + 5 * samples + 90 * n) + 4.0 * n * per_atom
     if tm["kernel"] == "numpy":
         mem += 8.0 * 14 * n * (n - 1) / 2
     keys = ("geometry.cells", "time.sample_every", "time.t_end", "time.dt")

@@ -26,7 +26,7 @@ import numpy as np
 from .. import effects as fx
 from . import bonds as pb
 from .terms import AXES, critical_stretch, micromodulus
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, integrate, sample_steps
+from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, sample_steps
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from ..trajectory import Trajectory
@@ -38,7 +38,8 @@ METHOD = fx.method(
         "geometry": {
             "spacing": positive("lattice spacing a, m"),
             "size": Field("floats", doc="box lengths [Lx, Ly, Lz], m; sites per axis round(L/a)", low=0.0),
-            "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)"),
+            "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)", low=0,
+                           low_inclusive=True),
             "horizon_ratio": positive("horizon delta / a (m = 3.015 is the LAMMPS example)", 3.015),
             "density": positive("mass density rho, kg/m^3"),
             "periodic": Field("str", "", "periodic axes, e.g. 'x' or 'xyz'"),
@@ -251,18 +252,20 @@ def omega_max(scene) -> float:
 
 def resources(scene) -> Resources:
     """Sites N = prod(round(L/a)) or geometry.count; a half bond list of (4/3) pi m^3 / 2 bonds a
-    site (m = delta/a; 4 arrays of 8 B, and a 3-vector of force work per bond); per sample x, v
-    and the damage (7 float64 a site)."""
+    site (m = delta/a; the bond arrays, the pair geometry and the force work: ~100 B a bond,
+    measured 95 on 1.4e6 bonds); per sample x, v and the damage (7 float64 a site)."""
     g, tm = scene.geometry, scene.time
     n = [c if c > 0 else round(L / g["spacing"]) for c, L in zip(g["count"], g["size"])]
     sites = float(np.prod(np.asarray(n, float)))
     bonds = sites * 2.0 * np.pi / 3.0 * g["horizon_ratio"] ** 3
     static = tm["integrator"] == "static"
     steps = 0.0 if static else steps_of(tm["t_end"], tm["dt"])
+    if not static:
+        check_sampling(scene, steps)
     samples = 2.0 if static else steps // tm["sample_every"] + 2
     # the static solve's sparse stiffness: 9 entries per bond and direction pair
     matrix = 2 * 9 * 12.0 * bonds if static else 0.0
-    return Resources(bonds * 56.0 + matrix + sites * (56.0 * samples + 200.0), steps,
+    return Resources(bonds * 100.0 + matrix + sites * (56.0 * samples + 200.0), steps,
                      ("geometry.spacing", "geometry.size", "geometry.count", "geometry.horizon_ratio",
                       "time.sample_every"), f"{sites:.3g} sites, {bonds:.3g} bonds, {samples:.3g} samples",
                      step_keys=("time.dt", "time.t_end"))

@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, start
+from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from .geometry import build_layout, counts
@@ -53,12 +53,15 @@ METHOD = fx.method(
             "U": Field("float", 0.0, "taylor_green: velocity amplitude, m/s"),
             "density": Field("str", "uniform", "initial density (via the inverse EOS)",
                              ("uniform", "hydrostatic", "taylor_green")),
-            "perturbation": Field("float", 0.0, "random displacement amplitude / dx", low=0.0, low_inclusive=True),
+            "perturbation": Field("float", 0.0, "random displacement amplitude / dx; below 1/2, so that "
+                                  "each particle stays in its own lattice cell: inside the fluid block "
+                                  "and the tank, never on a neighbour", low=0.0, low_inclusive=True,
+                                  high=0.5, high_inclusive=False),
             "seed": Field("int", 0, "random seed of the perturbation"),
         },
         "time": {
             "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)"),
+            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)", ("auto",), low=0.0),
             "t_end": positive("end time, s"),
             "samples": Field("int", 20, "number of sample intervals", low=0),
             "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
@@ -233,8 +236,10 @@ def preflight(scene) -> list[Limit]:
             raise SceneError(scene.path, f"effects.{name}", f"model {eff.model!r} has no compiled pair "
                              "loop; run it with time.kernel = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
+    # an auto dt is shrunk to fit the samples; a given one is kept (simulate)
+    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, max(1, math.ceil(scene.time["t_end"] / dt - 1e-9)))
     return [Limit("time.dt", dt, bound, f"{_reason(scene, k)}: bound {bound:.4g} s")
-            for k, bound in limits(scene).items()]
+            for k, bound in limits(scene).items()] + fewer
 
 
 def resources(scene) -> Resources:
@@ -242,7 +247,7 @@ def resources(scene) -> Resources:
     int32 and a float64 (the kept kernel gradient) a pair at 1.5x the lattice's
     pi ((1 + SKIN) r_cut/dx)^2 / 2 pairs a particle (FastPairs, with the skin);
     numpy path, ~12 float64 a pair plus the binned candidates (3 int64 each, ~2.9x the pairs);
-    ~40 float64 a particle of state, bin-order copies and sums; kept samples of x, v, rho, p
+    ~96 float64 a particle of state, bin-order copies, sums and the steps' temporaries (measured 90); kept samples of x, v, rho, p
     (6 float64 a fluid particle); steps t_end / dt."""
     g, tm = scene.geometry, scene.time
     kernel = KERNELS[g["kernel"]]
@@ -257,8 +262,12 @@ def resources(scene) -> Resources:
     dt = resolve_dt(scene)
     steps = steps_of(tm["t_end"], dt)
     samples = tm["samples"] + 2
-    return Resources(pair_bytes + 8.0 * (40 * (nf + nw) + 6 * nf * samples), steps,
-                     ("geometry.dx", "geometry.width", "geometry.height", "time.samples"),
+    size_keys = ("geometry.dx", "geometry.width", "geometry.height", "time.samples", "geometry.h_factor")
+    if pair_bytes > 8.0 * 96 * (nf + nw):  # more pairs a particle than state: the kernel's reach drives it
+        size_keys = size_keys[-1:] + size_keys[:-1]
+    elif g["wall_layers"] and nw > nf:  # the walls the user asked for dominate
+        size_keys = ("geometry.wall_layers",) + size_keys
+    return Resources(pair_bytes + 8.0 * (96 * (nf + nw) + 6 * nf * samples), steps, size_keys,
                      f"{nf + nw:.3g} particles, {pairs:.3g} pairs", step_keys=("time.dt", "time.t_end"))
 
 

@@ -14,10 +14,9 @@ from functools import partial
 from pathlib import Path
 
 import pandas as pd
-from tqdm import tqdm
 
 from reference.schema import SceneError
-from .. import cases
+from .. import cases, progress
 from ..cases import ROOT
 from ..interrupt import held
 from ..results import Store, atomic_write
@@ -120,6 +119,13 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
             done[cid] = dict(run=[dict(kind="run", case=cid, engine=None, status="error", checks=[],
                                        metrics={}, wall_s=0.0, error=str(e), bad_input=True)],
                              convergence=[], stability=[], artifacts=None)
+    if only:  # the cases named with --case: every file and run vetted before any runs, as `run`
+        from ..runner import refusals
+        refused = [d["run"][0] for d in done.values()] + refusals(
+            [(s, e) for s in scenes.values() for e in s.engines])
+        if refused:
+            print("\n".join(f"partival: {r['error']}" for r in refused), file=sys.stderr)
+            return 2
     bench, names = [], ([] if only else _bench_names())
     with Session(jobs, scheduler, timeout, store, reuse=reuse, force=force, np=np,
                  trajectories=True) as session:
@@ -204,7 +210,6 @@ def run_phases(session, phases, beside: bool):
     timed tasks one at a time on a worker kept for them (validate.execute lanes); then the
     phases that run alone. Otherwise one phase after another, the timed ones one task at a time
     with the other workers idle."""
-    tty = sys.stderr.isatty()
     if beside and session.pool.workers >= 2:
         groups = [[p for p in phases if not p.alone], [p for p in phases if p.alone]]
     else:
@@ -221,7 +226,7 @@ def run_phases(session, phases, beside: bool):
         timed = all(p.lane == 1 for p in group)
         desc = ("timed runs (one at a time)" if timed else "checks, studies, pictures"
                 + ("; timed runs beside" if any(p.lane for p in group) else ""))
-        bar = tqdm(total=0, file=sys.stderr, disable=not tty, unit="task", desc=desc)
+        bar = progress.bar(desc)
         _BAR["bar"] = bar
         t0 = time.perf_counter()
 
@@ -349,8 +354,14 @@ def _page(title, body, env, quick, depth=0) -> str:
 
 
 def _primary_error(run_row):
-    checks = run_row.get("checks") or []
-    return checks[0]["error"] if checks else None
+    checks = run_row.get("checks")
+    first = checks[0] if isinstance(checks, list) and checks else None
+    return first.get("error") if isinstance(first, dict) else None
+
+
+def _num(x, spec):
+    """A number formatted, or None where a row holds none (null, or a foreign value in the store)."""
+    return format(x, spec) if isinstance(x, (int, float)) and not isinstance(x, bool) else None
 
 
 def _change(store, row, run_id):
@@ -358,14 +369,16 @@ def _change(store, row, run_id):
     if prev is None:
         return "first run"
     if row["kind"] == "run":
-        a, b = _primary_error(prev), _primary_error(row)
+        a, b = _num(_primary_error(prev), ".3g"), _num(_primary_error(row), ".3g")
         same = prev.get("status") == row.get("status")
-        delta = "" if a is None or b is None else f"; error {a:.3g} -> {b:.3g}"
+        delta = "" if a is None or b is None else f"; error {a} -> {b}"
         return ("unchanged" if same else f"{prev.get('status')} -> {row.get('status')}") + delta
     if row["kind"] == "convergence":
-        return f"order {prev['observed_order']:.3f} -> {row['observed_order']:.3f}"
-    if row["kind"] == "stability" and prev.get("measured") and row.get("measured"):
-        return f"boundary {prev['measured']:.6g} -> {row['measured']:.6g}"
+        a, b = _num(prev.get("observed_order"), ".3f"), _num(row.get("observed_order"), ".3f")
+        return f"order {a or 'n/a'} -> {b or 'n/a'}"
+    a, b = _num(prev.get("measured"), ".6g"), _num(row.get("measured"), ".6g")
+    if row["kind"] == "stability" and a and b:
+        return f"boundary {a} -> {b}"
     return ""
 
 
@@ -403,12 +416,15 @@ def _drawn_from(obj):
 
 
 def _draw_one(i: int):
-    """Draw deferred figure i (in a forked child, which inherits the list): None or the error."""
+    """Draw deferred figure i (in a forked child, which inherits the list): None, or the error
+    and, for a file that could not be written, its (errno, strerror, filename)."""
     try:
         _DRAWS["todo"][i][0]()
         return None
+    except OSError as e:  # the report folder is full: the others are drawn, then the report fails
+        return f"{type(e).__name__}: {e}", (e.errno, e.strerror, e.filename)
     except Exception as e:  # one broken figure is reported; the others are drawn
-        return f"{type(e).__name__}: {e}"
+        return f"{type(e).__name__}: {e}", None
 
 
 def _draw_figures(jobs: int) -> int:
@@ -426,8 +442,11 @@ def _draw_figures(jobs: int) -> int:
         if err is None:
             atomic_write(mark, key)
         else:
-            _say(f"figure {png.name} failed: {err}")
+            _say(f"figure {png.name} failed: {err[0]}")
     todo.clear()
+    unwritten = [err[1] for err in errors if err and err[1]]
+    if unwritten:
+        raise OSError(*unwritten[0])
     return n
 
 
