@@ -16,6 +16,7 @@ from pathlib import Path
 from reference.schema import SceneError
 from reference.scene import parse_set
 from . import cases
+from .interrupt import handled, held, status
 from .results import Store, unusable
 
 
@@ -229,10 +230,9 @@ def cmd_run(args) -> int:
                  for w in work]
         try:
             _in_order(session, plans, rows, lambda r: _emit([r], args.json, _human_run))
-        except KeyboardInterrupt:
-            store.record([dict(r, kind="run") for r in rows], "run")
-            raise
-    store.record([dict(r, kind="run") for r in rows], "run")
+        finally:  # also on Ctrl-C or SIGTERM: every finished row is kept
+            with held():
+                store.record([dict(r, kind="run") for r in rows], "run")
     if any(r.get("bad_input") for r in rows):
         for r in rows:
             if r.get("bad_input") and not args.json:
@@ -292,16 +292,16 @@ def _measure(args, plan, kind, human) -> int:
                      reason=f"the case declares no {TABLES[kind]} table")
                 for e in ([x for x in engines if x] or ["reference"])]
         _emit(rows, args.json, line)
+        store.record([dict(r, kind=kind) for r in rows], kind)
     else:
         from . import progress
         with _session(args, store) as session, progress.bar(f"{scene.id} {kind}") as bar:
             try:
                 _in_order(session, [plan(scene, session.key)], rows, lambda r: _emit([r], args.json, line),
                           timing=kind == "workprecision", **progress.hooks(bar))
-            except KeyboardInterrupt:
-                store.record([dict(r, kind=kind) for r in rows], kind)
-                raise
-    store.record([dict(r, kind=kind) for r in rows], kind)
+            finally:  # also on Ctrl-C or SIGTERM
+                with held():
+                    store.record([dict(r, kind=kind) for r in rows], kind)
     return 0 if all(r.get("passed", True) for r in rows) else 1
 
 
@@ -398,16 +398,18 @@ def cmd_cost(args) -> int:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
-                "workprecision": cmd_workprecision, "stability": cmd_stability,
-                "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
-                "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
+        with handled():  # SIGTERM takes Ctrl-C's path (validate.interrupt)
+            return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
+                    "workprecision": cmd_workprecision, "stability": cmd_stability,
+                    "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
+                    "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("partival: interrupted; the finished rows are kept in the results store", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        how = "terminated (SIGTERM)" if status(e) == 143 else "interrupted"
+        print(f"partival: {how}; the finished rows are kept in the results store", file=sys.stderr)
+        return status(e)
     except BrokenPipeError:  # the reader went away (`partival list | head`): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
