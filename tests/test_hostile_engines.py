@@ -181,7 +181,8 @@ def test_report_case_refuses_before_running(tmp_path):
                        env={"PARTIVAL_CASES": str(tmp_path / "cases")})
     assert rc == 2 and "Traceback" not in out + err, (rc, err[-3000:])
     assert "empty.toml: case.method" in err and "fast.toml: time.dt" in err, err
-    assert not (tmp_path / "out").exists() and not stored(tmp_path / "s"), "nothing may run"
+    out_dir = tmp_path / "out"  # --out is checked (created and probed) before the cases are vetted
+    assert not (out_dir.exists() and any(out_dir.iterdir())) and not stored(tmp_path / "s"), "nothing may run"
 
 
 # --- partival engines --json -------------------------------------------------------------------
