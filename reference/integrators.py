@@ -8,10 +8,12 @@ Euler grows for every h; the other three are bounded iff h w < 2.
 from __future__ import annotations
 
 import time as _time
+from dataclasses import replace
 from typing import Callable, NamedTuple
 
 import numpy as np
 
+from .schema import Field, positive, step_count  # noqa: F401 (step_count: re-exported for the engines)
 from .trajectory import Diverged
 
 
@@ -80,6 +82,33 @@ ORDER = {"explicit_euler": 1, "semi_implicit_euler": 1, "position_verlet": 2, "v
 # Largest stable h*w_max on an undamped linear oscillator; 0 = unstable for every h.
 STABLE_H_OMEGA = {"explicit_euler": 0.0, "semi_implicit_euler": 2.0,
                   "position_verlet": 2.0, "velocity_verlet": 2.0}
+
+
+# The [time] fields shared by the methods, declared once: a method's schema takes the ones it
+# has with time_fields() and adds its own. Units are the method's (s; tau in md).
+TIME: dict[str, Field] = {
+    "integrator": Field("str", "velocity_verlet", "time integrator (reference/integrators.py)", tuple(INTEGRATORS)),
+    "dt": positive("time step h (s; tau in md)"),
+    "t_end": positive("end time (s; tau in md); the run takes round(t_end / dt) steps, at least one"),
+    "sample_every": Field("int", 1, "steps between samples (a stride; the last step is always sampled)", low=0),
+    "samples": Field("int", 20, "number of sample intervals over t_end (a count, for a dt = 'auto' that the "
+                     "pre-flight chooses)", low=0),
+    "blowup": Field("float", 1e6, "divergence when |E| exceeds blowup times its scale (max(|E0|, a floor))", low=1.0),
+    "implementation": Field("str", "numba", "numba: the compiled loops; numpy: the array statement of the "
+                            "method, the readable specification; the two agree to round-off", ("numba", "numpy")),
+}
+AUTO_DT = Field("value", "auto", "time step (s), or 'auto': chosen by the pre-flight below its stability "
+                "bound (the method's docs say how)", ("auto",), low=0.0)
+
+
+def time_fields(*names: str, **defaults) -> dict[str, Field]:
+    """The shared [time] fields `names` (keys of TIME, in that order), each with its one doc and
+    bounds; a keyword sets a method's own default (dt="auto" takes AUTO_DT, the number or 'auto')."""
+    out = {}
+    for name in names:
+        field = AUTO_DT if name == "dt" and defaults.get("dt") == "auto" else TIME[name]
+        out[name] = replace(field, default=defaults[name]) if name in defaults else field
+    return out
 
 
 def sample_steps(n_steps: int, every: int) -> np.ndarray:

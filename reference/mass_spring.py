@@ -15,9 +15,10 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 
 from . import effects as fx
-from .integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, n_samples
+from .integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, n_samples,
+                          step_count, time_fields)
 from .preflight import Limit, Resources, steps_of
-from .schema import Field, positive
+from .schema import REQUIRED, Field, positive
 from .trajectory import Trajectory
 
 METHOD = fx.method(
@@ -40,11 +41,7 @@ METHOD = fx.method(
             "seed": Field("int", 0, "random seed for displacement = 'random'"),
         },
         "time": {
-            "integrator": Field("str", doc="time integrator", choices=tuple(INTEGRATORS)),
-            "dt": positive("time step h, s"),
-            "t_end": positive("end time, s"),
-            "sample_every": Field("int", 1, "steps between samples", low=0),
-            "blowup": Field("float", 1e6, "divergence when |E| exceeds blowup * |E0|", low=1.0),
+            **time_fields("integrator", "dt", "t_end", "sample_every", "blowup", integrator=REQUIRED),
         },
     },
 )
@@ -246,7 +243,7 @@ def simulate(scene) -> Trajectory:
     chain, terms, accel, energy = build(scene)
     x0, v0 = initial_state(scene, chain)
     tm = scene.time
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     setup = time.perf_counter() - t0
     t, x, v, e, run_s = integrate(x0, v0, accel, energy, tm["dt"], n_steps, tm["integrator"],
                                   tm["sample_every"], tm["blowup"])

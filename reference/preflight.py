@@ -5,9 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-import numpy as np
-
-from .schema import SceneError
+from .schema import SceneError, steps_of  # noqa: F401 (steps_of: re-exported)
 
 
 @dataclass(frozen=True)
@@ -113,7 +111,3 @@ def check_resources(scene, res: Resources | None):
                          f"the run takes {res.steps:.3g} steps, above the step budget {steps:.3g} "
                          f"(PARTIVAL_STEP_BUDGET); driven by {', '.join(skeys)}")
 
-
-def steps_of(t_end: float, dt: float) -> float:
-    """round(t_end / dt) as a float: no integer is built for absurd inputs."""
-    return max(1.0, float(np.round(t_end / dt)))

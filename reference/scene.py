@@ -14,14 +14,19 @@ Layout of a case file (every table is checked against a schema; unknown keys are
 
 Dotted overrides (`--set time.dt=0.01`, list items by index: `expect.0.max=1`) are applied to
 the raw TOML before validation, so an override is validated exactly like the file.
+
+Old spellings of keys (RENAMED) still load: the loader renames them in the file, in --set, in
+[quick] and in every override table and sweep parameter, so nothing downstream sees the old
+name; the run's notes and one stderr line name the file, the old key and the new one.
 """
 from __future__ import annotations
 
 import copy
 import os
 import stat
+import sys
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -121,13 +126,15 @@ class Scene:
     quick: Mapping
     raw: Mapping
     figures: tuple | None = None  # [case] figures: the named figures of the case page, None: the default
+    renamed: tuple = ()  # deprecation notes: an old key the loader renamed (RENAMED), for the run's notes
 
     def override(self, sets: Mapping[str, Any], origin: str = "set") -> "Scene":
         """A new scene with dotted overrides applied to the raw file, re-validated."""
         if not sets:
             return self
+        sets, said = modern_sets(sets, self.path, origin)
         raw = apply_overrides(self.raw, sets, self.path, origin)
-        return from_dict(raw, self.path, self.id)
+        return _noted(from_dict(raw, self.path, self.id), self.renamed + said)
 
     def quick_mode(self) -> "Scene":
         return self.override(dict(self.quick), "quick")
@@ -138,6 +145,90 @@ class Scene:
         out += ["workprecision"] if self.workprecision else []
         out += ["stability"] if self.stability else []
         return out
+
+
+# Old spelling -> new, by dotted key (cases/README.md, "Vocabulary"): time.kernel named the
+# implementation in five methods while two said time.implementation, and SPH's geometry.kernel
+# is the smoothing kernel.
+RENAMED = {"time.kernel": "time.implementation"}
+_SAID: set = set()  # (file, where, old) already said on stderr: one line each per process
+
+
+def _rename(dotted: str) -> str | None:
+    """The new spelling of a dotted key that starts with an old one (None: not renamed)."""
+    for old, new in RENAMED.items():
+        if dotted == old or dotted.startswith(old + "."):
+            return new + dotted[len(old):]
+    return None
+
+
+def _deprecated(path, where: str, old: str, new: str) -> str:
+    """The note of one renamed key (where: the override table it was in, '' for the file's
+    tables); said once on stderr."""
+    note = (f"deprecated: {path}: {old} is now {new}{f' (in {where})' if where else ''}; the old key "
+            "still works, rename it")
+    if (str(path), where, old) not in _SAID:
+        _SAID.add((str(path), where, old))
+        print(f"partival: {note}", file=sys.stderr)
+    return note
+
+
+def _modern(table: Mapping, path, where: str, notes: list, prefix: str = "") -> dict:
+    """A copy of `table` (a scene table at dotted `prefix`, or an override table with prefix '')
+    with each old key renamed, nested tables too; `notes` collects the deprecation notes. Both
+    spellings of one key is an error."""
+    out = {}
+    for k, v in table.items():
+        new = _rename(prefix + str(k))
+        if new is not None:
+            old, k = prefix + str(k), new[len(prefix):]
+            if k in table:
+                raise SceneError(path, new, f"given twice{f' in {where}' if where else ''}: as {new} and under "
+                                 f"its old name {old}; keep {new}", (new,))
+            notes.append(_deprecated(path, where, old, new))
+        out[k] = _modern(v, path, where, notes, f"{prefix}{k}.") if isinstance(v, Mapping) else v
+    return out
+
+
+def modern_sets(sets: Mapping[str, Any], path, origin: str = "--set") -> tuple[dict, tuple]:
+    """Dotted overrides with old keys renamed -> (sets, deprecation notes); `origin` (--set,
+    quick, ...) is named in the note."""
+    notes: list = []
+    return _modern(sets, path, origin, notes), tuple(notes)
+
+
+def modern_raw(raw: Mapping, path) -> tuple[dict, tuple]:
+    """A copy of the raw file with every old key renamed -> (raw, deprecation notes): the tables,
+    [quick], each check's and study's `set` and `against_set`, each sweep's `parameter`, each
+    work-precision series' `set`."""
+    notes: list = []
+    raw = _modern(copy.deepcopy(thaw(raw)), path, "", notes)  # [time] and the other tables
+    if isinstance(raw.get("quick"), dict):
+        raw["quick"] = _modern(raw["quick"], path, "[quick]", notes)
+    for name in ("expect", "convergence", "workprecision", "stability"):
+        tables = raw.get(name)
+        listed = isinstance(tables, list)
+        for i, t in enumerate(tables if listed else [tables] if isinstance(tables, dict) else []):
+            if not isinstance(t, dict):
+                continue
+            where = f"{name}.{i}" if listed else name
+            for key in ("set", "against_set"):
+                if isinstance(t.get(key), dict):
+                    t[key] = _modern(t[key], path, f"{where}.{key}", notes)
+            new = _rename(t["parameter"]) if isinstance(t.get("parameter"), str) else None
+            if new:
+                notes.append(_deprecated(path, f"{where}.parameter", t["parameter"], new))
+                t["parameter"] = new
+            for k, series in enumerate(t["series"] if isinstance(t.get("series"), list) else []):
+                if isinstance(series, dict) and isinstance(series.get("set"), dict):
+                    series["set"] = _modern(series["set"], path, f"{where}.series.{k}.set", notes)
+    return raw, tuple(notes)
+
+
+def _noted(scene: "Scene", notes: tuple) -> "Scene":
+    """The scene with deprecation notes added (each once)."""
+    new = tuple(n for n in notes if n not in scene.renamed)
+    return replace(scene, renamed=scene.renamed + new) if new else scene
 
 
 def _freeze(d):
@@ -253,8 +344,11 @@ def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Sc
     whether or not it is applied."""
     raw = read(path)
     scene = from_dict(raw, str(path))
+    said = scene.renamed
     if sets:  # the file as the user changed it: its [quick] table too is checked below
-        scene = from_dict(apply_overrides(raw, sets, path, "--set"), str(path), scene.id)
+        sets, more = modern_sets(sets, path, "--set")
+        said += more
+        scene = from_dict(apply_overrides(thaw(scene.raw), sets, path, "--set"), str(path), scene.id)
     try:
         fast = scene.quick_mode()  # a typo in [quick] is an error even without --quick
     except SceneError as e:
@@ -262,6 +356,7 @@ def load(path, sets: Mapping[str, Any] | None = None, quick: bool = False) -> Sc
     out = scene
     if quick:  # --set wins over [quick]
         out = from_dict(apply_overrides(thaw(fast.raw), sets, path, "--set"), str(path), scene.id) if sets else fast
+    out = _noted(out, said)
     check_overrides(out)
     if not quick:
         try:
@@ -333,6 +428,7 @@ def _has_value(scene: Scene, dotted: str) -> bool:
 
 def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
     fx.load_all()
+    raw, renamed = modern_raw(raw, path)
     unknown = sorted(set(raw) - TOP)
     if unknown:
         raise SceneError(path, unknown[0], "unknown table", sorted(TOP))
@@ -369,7 +465,7 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
                  expect=_freeze(list(expect)), convergence=_freeze(list(conv)),
                  workprecision=_freeze(wp) if wp else None, stability=_freeze(list(stab)),
                  quick=_freeze(quick), raw=_freeze(raw),
-                 figures=None if case["figures"] is None else tuple(case["figures"]))
+                 figures=None if case["figures"] is None else tuple(case["figures"]), renamed=renamed)
 
 
 def _tables(raw, name, path) -> list:

@@ -83,6 +83,18 @@ def nonnegative(doc: str, default=REQUIRED) -> Field:
     return Field("float", default, doc, low=0.0, low_inclusive=True)
 
 
+def steps_of(t_end: float, dt: float) -> float:
+    """The steps of a run of length t_end at step dt (one unit): round(t_end / dt), at least one,
+    as a float, so that no integer is built for absurd inputs (the resource pre-flight's form)."""
+    return max(1.0, round(t_end / dt, 0))
+
+
+def step_count(t_end: float, dt: float) -> int:
+    """The steps of a run of length t_end at step dt: round(t_end / dt) (half to even), at least
+    one. The one definition, for every engine, adapter and judge (tests/test_vocabulary.py)."""
+    return int(steps_of(t_end, dt))
+
+
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 

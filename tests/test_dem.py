@@ -26,8 +26,8 @@ needs_lammps = pytest.mark.skipif(available() is not None, reason=f"LAMMPS: {ava
 ])
 def test_numba_kernel_equals_numpy_statement(cid, sets):
     s = cases.load(cid).override(sets)
-    a = dem.simulate(s.override({"time.kernel": "numpy"}))
-    b = dem.simulate(s.override({"time.kernel": "numba"}))
+    a = dem.simulate(s.override({"time.implementation": "numpy"}))
+    b = dem.simulate(s.override({"time.implementation": "numba"}))
     scale = np.abs(a.x - a.x[0]).max()
     assert np.abs(a.x - b.x).max() <= 1e-9 * scale, f"{cid}: numba vs numpy positions differ"
     assert np.abs(a.energy - b.energy).max() <= 1e-9 * np.abs(a.energy).max(), f"{cid}: energies differ"
@@ -101,7 +101,7 @@ def test_a_model_without_lammps_translation_is_na(fake_contact):
 
 
 def test_the_numpy_path_runs_a_model_that_declares_only_its_force(fake_contact):
-    s = fake_contact.override({"time.kernel": "numpy", "time.t_end": 2e-3, "effects": {"contact": {"model": "fake_power", "k": 3e6},
+    s = fake_contact.override({"time.implementation": "numpy", "time.t_end": 2e-3, "effects": {"contact": {"model": "fake_power", "k": 3e6},
                                                                     "wall": dict(fake_contact.raw["effects"]["wall"])}})
     tr = dem.simulate(s)
     assert tr.meta["terms"] == ["contact:fake_power", "wall:plane"]

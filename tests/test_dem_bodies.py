@@ -72,8 +72,8 @@ def test_an_undeclared_body_law_is_never_built(monkeypatch):
 @pytest.mark.parametrize("cid", ["drop_viscous", "drop_fluid", "drop_rigid", "rigid_spin"])
 def test_compiled_body_loops_equal_the_array_statements(cid):
     s = _short(cid) if cid != "rigid_spin" else cases.load("dem.rigid_spin").override({"time.t_end": 2e-3})
-    a = dem.simulate(s.override({"time.kernel": "numpy"}))
-    b = dem.simulate(s.override({"time.kernel": "numba"}))
+    a = dem.simulate(s.override({"time.implementation": "numpy"}))
+    b = dem.simulate(s.override({"time.implementation": "numba"}))
     scale = np.abs(a.x - a.x[0]).max()
     assert np.abs(a.x - b.x).max() <= 1e-9 * scale, f"{cid}: positions differ by {np.abs(a.x - b.x).max():.3g} m"
     for k in (k for k in a.fields if k.startswith("energy_")):

@@ -81,8 +81,8 @@ def test_benchmark_kernel_matches_specification():
 
 
 def test_numpy_and_numba_engines_agree_through_simulate():
-    a = lbm.simulate(scene(time__kernel="numpy", effects__walls=WALLS))
-    b = lbm.simulate(scene(time__kernel="numba", effects__walls=WALLS))
+    a = lbm.simulate(scene(time__implementation="numpy", effects__walls=WALLS))
+    b = lbm.simulate(scene(time__implementation="numba", effects__walls=WALLS))
     assert np.abs(a.fields["u"] - b.fields["u"]).max() < 1e-14
 
 

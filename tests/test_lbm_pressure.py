@@ -91,12 +91,12 @@ def test_fast_path_matches_specification(corners, dx):
 
 
 def test_numba_runs_the_kernel_and_numpy_the_specification():
-    """time.kernel selects the path: numpy is step_numpy bit for bit, numba agrees to round-off;
+    """time.implementation selects the path: numpy is step_numpy bit for bit, numba agrees to round-off;
     neither adds a note."""
     s = scene(time__t_viscous=0.2)
-    fast = simulate(scene(time__t_viscous=0.2, time__kernel="numba"), "reference")
-    spec = simulate(scene(time__t_viscous=0.2, time__kernel="numpy"), "reference")
-    assert (fast.meta["kernel"], spec.meta["kernel"]) == ("numba", "numpy")
+    fast = simulate(scene(time__t_viscous=0.2, time__implementation="numba"), "reference")
+    spec = simulate(scene(time__t_viscous=0.2, time__implementation="numpy"), "reference")
+    assert (fast.meta["implementation"], spec.meta["implementation"]) == ("numba", "numpy")
     assert not fast.meta["notes"] and not spec.meta["notes"]
     lat = lbm.Lattice(s)
     f0, _ = lbm.initial_state(s, lat)

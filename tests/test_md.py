@@ -57,7 +57,7 @@ def test_half_list_finds_exactly_the_pairs_of_the_other_searches(box, cut, perio
 
 
 def _forces(scene, kernel):
-    m = md.Model(scene.override({"time.kernel": kernel}))
+    m = md.Model(scene.override({"time.implementation": kernel}))
     a = m.accel(m.sys.x0, m.sys.v0)
     return a * m.sys.m[:, None], m.epot, m.virial, m
 
@@ -98,7 +98,7 @@ def test_force_is_minus_the_gradient_of_the_energy():
 def test_trajectories_of_the_two_kernels_agree_and_position_verlet_matches():
     s = _small(**{"time.t_end": 0.2})
     a = md.simulate(s)
-    b = md.simulate(s.override({"time.kernel": "numpy"}))
+    b = md.simulate(s.override({"time.implementation": "numpy"}))
     c = md.simulate(s.override({"time.integrator": "position_verlet"}))
     assert np.abs(a.x - b.x).max() <= 1e-12, "numba vs numpy positions"
     # position and velocity Verlet generate the same positions (eq. 10.16 = eq. 10.19 in x)

@@ -21,8 +21,8 @@ def test_numba_equals_numpy_disks(shape, transfer, order, material):
         "geometry.shape": shape, "time.transfer": transfer, "time.order": order,
         "effects.material.model": material, "time.t_end": 1.9, "time.samples": 4,
         "geometry.dx": 0.1, "geometry.bodies.0.centre": [0.3, 0.3], "geometry.bodies.1.centre": [0.7, 0.7]})
-    a = mpm.simulate(s.override({"time.kernel": "numpy"}))
-    b = mpm.simulate(s.override({"time.kernel": "numba"}))
+    a = mpm.simulate(s.override({"time.implementation": "numpy"}))
+    b = mpm.simulate(s.override({"time.implementation": "numba"}))
     assert a.meta["steps"] == b.meta["steps"] > 10
     dx = np.abs(a.x - b.x).max()
     dv = np.abs(a.v - b.v).max() / np.abs(a.v).max()
@@ -35,11 +35,11 @@ def test_numba_equals_numpy_fluid_1d_and_walls(shape, transfer, order):
     s = cases.load("mpm.dam_break").override({
         "geometry.dx": 0.125, "geometry.shape": shape, "time.transfer": transfer, "time.order": order,
         "time.t_end": 0.1, "effects.material.mu": 1.0, "effects.walls.model": "separable"})
-    a = mpm.simulate(s.override({"time.kernel": "numpy"}))
-    b = mpm.simulate(s.override({"time.kernel": "numba"}))
+    a = mpm.simulate(s.override({"time.implementation": "numpy"}))
+    b = mpm.simulate(s.override({"time.implementation": "numba"}))
     assert np.abs(a.x - b.x).max() < 1e-12 and np.abs(a.energy - b.energy).max() < 1e-10 * a.energy[0]
     bar = cases.load("mpm.bar").override({"time.t_end": 5.0, "time.samples": 10})
-    a, b = (mpm.simulate(bar.override({"time.kernel": k})) for k in ("numpy", "numba"))
+    a, b = (mpm.simulate(bar.override({"time.implementation": k})) for k in ("numpy", "numba"))
     assert np.abs(a.v - b.v).max() < 1e-13
 
 

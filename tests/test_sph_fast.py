@@ -1,5 +1,5 @@
 """The compiled SPH path (reference/sph/kernels.py, fast.py: binned pair loops) against the
-readable numpy statement of every term (time.kernel = "numpy"): the same accelerations,
+readable numpy statement of every term (time.implementation = "numpy"): the same accelerations,
 densities and pressures to round-off, model by model, kernel by kernel, on disordered states
 of open, channel and periodic layouts; and the refusals of the compiled path."""
 import numpy as np
@@ -33,7 +33,7 @@ MODELS = [
 
 def _steps(name, sets, kernel, steps=4):
     """(a, rho, p) after each of `steps` semi-implicit steps from a disordered state."""
-    s = cases.load(f"sph.{name}", quick=True).override(dict(sets, **{"time.kernel": kernel}))
+    s = cases.load(f"sph.{name}", quick=True).override(dict(sets, **{"time.implementation": kernel}))
     S, _, x0, v0, accel = sph.build(s)
     S.dt = sph.resolve_dt(s)
     rng = np.random.default_rng(1)
@@ -69,14 +69,14 @@ def test_every_pair_model_has_a_compiled_loop_and_is_listed():
 
 
 def test_a_pair_model_without_a_compiled_loop_is_refused(monkeypatch):
-    """Under time.kernel = numba a pair model without its loop is a SceneError naming the
+    """Under time.implementation = numba a pair model without its loop is a SceneError naming the
     effect and the way out; the numpy path runs it."""
     monkeypatch.delitem(terms.COMPILED, ("viscosity", "morris"))
     s = cases.load("sph.couette", quick=True)
     with pytest.raises(SceneError) as e:
         sph.preflight(s)
-    assert "effects.viscosity" in str(e.value) and "time.kernel" in str(e.value)
-    assert sph.preflight(s.override({"time.kernel": "numpy"}))
+    assert "effects.viscosity" in str(e.value) and "time.implementation" in str(e.value)
+    assert sph.preflight(s.override({"time.implementation": "numpy"}))
 
 
 def test_models_refuse_an_integrator_they_are_not_formulated_for():
@@ -94,7 +94,7 @@ def test_the_pair_list_grows_for_compressed_states():
     S, terms_, x0, v0, accel = sph.build(s)
     S.dt = sph.resolve_dt(s)
     a_fast = accel(0.5 * x0, v0)  # twice the density: 4x the pairs of the lattice
-    s2 = s.override({"time.kernel": "numpy"})
+    s2 = s.override({"time.implementation": "numpy"})
     S2, _, _, _, accel2 = sph.build(s2)
     S2.dt = S.dt
     a_np = accel2(0.5 * x0, v0)
@@ -106,7 +106,7 @@ def test_the_pair_list_is_kept_within_its_skin_and_rebuilt_beyond():
     has, and the sums over it equal the readable path's in both cases."""
     s = cases.load("sph.dam_break", quick=True)
     S, _, x0, v0, accel = sph.build(s)
-    S2, _, _, _, accel2 = sph.build(s.override({"time.kernel": "numpy"}))
+    S2, _, _, _, accel2 = sph.build(s.override({"time.implementation": "numpy"}))
     S.dt = S2.dt = sph.resolve_dt(s)
     P = S.fast
     assert P.skin > 0
@@ -128,7 +128,7 @@ def test_the_state_stored_in_bin_order_is_sampled_in_the_layout_order():
     s = cases.load("sph.dam_break", quick=True)
     dt = sph.resolve_dt(s)
     s = s.override({"time.dt": dt, "time.t_end": 6 * dt, "time.samples": 3})
-    fast, slow = sph.simulate(s), sph.simulate(s.override({"time.kernel": "numpy"}))
+    fast, slow = sph.simulate(s), sph.simulate(s.override({"time.implementation": "numpy"}))
     S, _, x0, _, _ = sph.build(s)
     perm = fluid_bin_order(S.fast, S, x0)
     assert not np.array_equal(perm, np.arange(S.nf))  # the orders do differ

@@ -63,17 +63,19 @@ class SceneRef:
     path: str
     id: str
     raw: dict
+    renamed: tuple = ()  # the deprecation notes of the scene (its raw has the new keys only)
 
     def load(self):
+        from dataclasses import replace
         from reference.scene import from_dict
-        return from_dict(self.raw, self.path, self.id)
+        return replace(from_dict(self.raw, self.path, self.id), renamed=self.renamed)
 
 
 def portable(arg):
     """Scenes inside task arguments as SceneRef (lists and tuples walked)."""
     from reference.scene import Scene, thaw
     if isinstance(arg, Scene):
-        return SceneRef(arg.path, arg.id, thaw(arg.raw))
+        return SceneRef(arg.path, arg.id, thaw(arg.raw), arg.renamed)
     if isinstance(arg, (list, tuple)):
         return type(arg)(portable(a) for a in arg)
     return arg

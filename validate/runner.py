@@ -25,14 +25,15 @@ _VETTED: dict = {}
 def vet(scene, unsafe: bool = False) -> list[str]:
     """Resources and pre-flight: SceneError when the scene is refused (the stability limits
     unless unsafe); returns the pre-flight's warnings. Remembered per scene, so that a command
-    can vet every run it plans before the first starts without paying for pre-flight twice."""
+    can vet every run it plans before the first starts without paying for pre-flight twice.
+    The scene's deprecation notes (an old key the loader renamed) come first."""
     key = (scene.path, json.dumps(thaw(scene.raw), sort_keys=True, default=str), unsafe)
     if key not in _VETTED:
         check_resources(scene, resources(scene))
         if len(_VETTED) > 256:
             _VETTED.clear()
         _VETTED[key] = enforce(scene, preflight(scene), unsafe)
-    return list(_VETTED[key])
+    return list(scene.renamed) + list(_VETTED[key])
 
 
 def vet_all(scenes, unsafe: bool = False):

@@ -30,7 +30,7 @@ import time as _time
 import numpy as np
 
 from .. import effects as fx
-from ..integrators import check_sampling
+from ..integrators import check_sampling, time_fields
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
 from ..trajectory import Trajectory
@@ -73,7 +73,7 @@ METHOD = fx.method(
         },
         "time": {
             "steps": Field("int", doc="generations (Margolus steps)", low=0, low_inclusive=True),
-            "sample_every": Field("int", 1, "steps between samples", low=0),
+            **time_fields("sample_every"),
             "keep_states": Field("bool", False, "keep the sampled states (periods, displacements)"),
             "implementation": Field("str", "lut", "engine: the look-up table (every rule) or "
                                     "bit-packed Life (Moore rules)", ("lut", "bitpacked")),

@@ -18,7 +18,7 @@ import numpy as np
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from . import body_terms as _body_terms  # noqa: F401
 from .. import effects as fx
-from ..integrators import INTEGRATORS
+from ..integrators import INTEGRATORS, step_count, time_fields
 from ..schema import Field, nonnegative, positive
 from ..trajectory import Trajectory
 from .system import PARTICLE
@@ -62,18 +62,13 @@ METHOD = fx.method(
         },
         "initial": {},
         "time": {
-            "integrator": Field("str", "velocity_verlet", "time integrator", tuple(INTEGRATORS)),
-            "dt": positive("time step h, s"),
-            "t_end": positive("end time, s"),
-            "sample_every": Field("int", 1, "steps between samples", low=0),
+            **time_fields("integrator", "dt", "t_end", "sample_every"),
             "skin": nonnegative("Verlet-list skin / max radius", 0.3),
-            "blowup": Field("float", 1e6, "divergence when E exceeds blowup * max(E0, scale)", low=1.0),
+            **time_fields("blowup"),
             "energy_gain": Field("float", 4.0, "divergence when E - E0 exceeds energy_gain * max(|E0|, "
                                  "scale): a passive contact system cannot gain energy, 4 = (w h)^2 at the "
                                  "stability limit (reference/dem/limits.py energy_bound)", low=0.0),
-            "kernel": Field("str", "numba", "contact loop: numba (compiled, reference/dem/kernels.py) "
-                            "or numpy (the array statement of the laws); equal to round-off",
-                            ("numba", "numpy")),
+            **time_fields("implementation"),  # numba: reference/dem/kernels*.py
         },
     },
 )
@@ -94,7 +89,7 @@ def simulate(scene) -> Trajectory:
     t0 = time.perf_counter()
     model = Model(scene)
     tm = scene.time
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     setup = time.perf_counter() - t0
     t, x, v, w, f, e, budget, run_s = run(model, tm["dt"], n_steps, tm["integrator"], tm["sample_every"],
                                           tm["blowup"], tm["energy_gain"])

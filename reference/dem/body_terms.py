@@ -3,7 +3,7 @@ between lattice neighbours with optional dashpots (elastic and Kelvin-Voigt visc
 bodies), a short-range cohesive pair law with pair damping (a fluid), and the rigid clump.
 
 Each model declares everything that depends on its name: its array statement (`force`, the
-time.kernel = "numpy" path), its compiled parameters (`kernel`, reference/dem/kernels_body.py),
+time.implementation = "numpy" path), its compiled parameters (`kernel`, reference/dem/kernels_body.py),
 what the pre-flight needs and its LAMMPS text (`lammps`).
 """
 from __future__ import annotations

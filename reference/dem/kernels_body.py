@@ -1,7 +1,7 @@
 """Compiled loops (numba) for the body force laws of reference/dem/body_terms.py: bonds with
 optional dashpots, and the cohesive pair law with optional pair damping.
 
-The array statements of the same laws are the terms' `force` functions (time.kernel = "numpy");
+The array statements of the same laws are the terms' `force` functions (time.implementation = "numpy");
 tests/test_dem_bodies.py checks the two agree to round-off. Each loop adds forces on i (and the
 opposite on j) into F (N, 3) and returns (stored energy J, dissipated power W): the energy
 budget of the run integrates the power over the steps.

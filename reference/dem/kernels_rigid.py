@@ -1,5 +1,5 @@
 """Compiled rigid-clump arithmetic (numba) for one body: the same operations as the array
-statements of reference/dem/rigid.py (the time.kernel = "numpy" path), without numpy's per-call
+statements of reference/dem/rigid.py (the time.implementation = "numpy" path), without numpy's per-call
 overhead on 3-vectors, which dominated the step (measured: ~1 ms of numpy calls per step for a
 257-sphere clump against ~0.1 ms here). tests/test_dem_bodies.py checks the two agree.
 Quaternions q = (w, x, y, z); X = [x_cm, q] (7,), V = [v_cm, L, w] (9,).

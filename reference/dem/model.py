@@ -78,7 +78,7 @@ class Model:
         self.elastic, self.fcontact, self.rebuilds = 0.0, np.zeros((s.n, 3)), 0
         self.stored, self.power, self.dissipated = {}, 0.0, 0.0
         self.cost = {g: 0.0 for g in self.groups()}
-        self.kernel, self.setup = scene.time["kernel"], False
+        self.kernel, self.setup = scene.time["implementation"], False
         if self.kernel == "numba" and "contact" in self.by:
             self._setup_kernel()
         if self.kernel == "numba":
@@ -120,7 +120,7 @@ class Model:
     def _setup_kernel(self):
         """Law codes and parameters of the compiled loop (reference/dem/kernels.py), each
         declared by its model: a model without compiled code is refused, never run as another."""
-        why = "the compiled contact loop (time.kernel = 'numba'); time.kernel = 'numpy' runs its array form"
+        why = "the compiled contact loop (time.implementation = 'numba'); time.implementation = 'numpy' runs its array form"
         path, f = self.scene.path, self.by.get("friction")
         c = part(self.by["contact"], "kernel", why, path)
         d = part(self.by["damping"], "kernel", why, path, self.damp) if self.damp else dict(dcode=0, dval=0.0)
@@ -140,7 +140,7 @@ class Model:
 
     def _setup_body_kernels(self):
         """The compiled parameters of the bond and pair-law loops (reference/dem/kernels_body.py)."""
-        why, path = "the compiled body loops (time.kernel = 'numba')", self.scene.path
+        why, path = "the compiled body loops (time.implementation = 'numba')", self.scene.path
         self.bargs = {e: part(self.by[e], "kernel", why, path) for e in ("bond", "bond_damping", *self.pair_law)
                       if e in self.by}
 

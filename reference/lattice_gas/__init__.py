@@ -37,7 +37,7 @@ from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .bits import nblocks, word_counters
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
-from ..integrators import check_sampling, sample_steps
+from ..integrators import check_sampling, sample_steps, time_fields
 from ..trajectory import Trajectory
 
 METHOD = fx.method(
@@ -65,7 +65,7 @@ METHOD = fx.method(
         "time": {
             "steps": Field("float", doc="time steps (a whole number; a float so that work-precision "
                            "studies can sweep it)", low=0.0),
-            "sample_every": Field("int", 10, "steps between samples", low=0),
+            **time_fields("sample_every", sample_every=10),
             "warmup": Field("int", 0, "steps before steady-state averaging starts", low=0,
                             low_inclusive=True),
             "ensemble": Field("int", 1, "independent realisations (seeds)", low=0),

@@ -24,12 +24,13 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .. import effects as fx
 from . import pressure as lbm_pressure, terms  # noqa: F401 (terms: registers the effect models)
-from ..integrators import check_sampling
+from ..integrators import TIME, check_sampling, time_fields
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -63,16 +64,15 @@ METHOD = fx.method(
             "steps": Field("int", 0, "number of steps (or give t_viscous)", low=0, low_inclusive=True),
             "t_viscous": Field("float", 0.0, "run length in viscous times ny^2 / nu", low=0.0,
                                low_inclusive=True),
-            "sample_every": Field("int", 0, "steps between samples; 0: first and last only",
-                                  low=0, low_inclusive=True),
+            "sample_every": replace(TIME["sample_every"], default=0, low_inclusive=True,
+                                    doc=TIME["sample_every"].doc + "; 0: the first and the last state only"),
             "steady_tol": Field("float", 0.0, "stop when max|du| per step / max|u| < steady_tol "
                                 "(checked every check_every steps); 0: never", low=0.0,
                                 low_inclusive=True),
             "check_every": Field("int", 100, "steps between divergence (and steady) checks", low=0),
             "max_speed": Field("float", 0.5, "divergence when max |u| exceeds this (lattice units; "
                                "c_s = 0.577)", low=0.0),
-            "kernel": Field("str", "numba", "the numpy specification or the fused numba kernel",
-                            ("numpy", "numba")),
+            **time_fields("implementation"),  # numba: the fused kernel
         },
     },
 )
@@ -237,7 +237,7 @@ def simulate(scene) -> Trajectory:
     tm = scene.time
     total = n_steps(scene, lat)
     f, U = initial_state(scene, lat)
-    advance = _advance(lat, tm["kernel"])
+    advance = _advance(lat, tm["implementation"])
     every = tm["sample_every"] or total
     chunk = math.gcd(every, tm["check_every"]) if tm["sample_every"] else tm["check_every"]
     setup = time.perf_counter() - t0
@@ -269,7 +269,7 @@ def simulate(scene) -> Trajectory:
                                 nx=lat.nx, ny=lat.ny, force=lat.force.tolist(), steady=steady,
                                 mlups=lat.nx * lat.ny * done / max(run_s, 1e-12) / 1e6,
                                 terms=[f"{t.spec.effect}:{t.spec.model}" for t in lat.terms],
-                                kernel=tm["kernel"],
+                                implementation=tm["implementation"], kernel=tm["implementation"],  # kernel: the old name, kept
                                 notes=[],  # the key stays: the engine has nothing to add now
                                 pressure=list(lat.pressure) if lat.pressure is not None else None))
 

@@ -10,7 +10,7 @@ from .. import scene as sc
 
 
 def poiseuille_channel(ny: int, tau: float = 1.0, model: str = "bgk", reynolds: float = 2.0,
-                       nx: int = 4, kernel: str = "numba", steady_tol: float = 1e-15) -> dict:
+                       nx: int = 4, implementation: str = "numba", steady_tol: float = 1e-15) -> dict:
     """Run the half-way bounce-back channel of height ny cells (Guo force for u_max = Re nu/ny) to
     steady state. Returns y (ny,) node heights in units of ny (walls at 0 and 1), u (ny,) the
     x-averaged LBM velocity, u_ref (ny,) the parabola, error = max|u - u_ref| / max u_ref,
@@ -21,7 +21,7 @@ def poiseuille_channel(ny: int, tau: float = 1.0, model: str = "bgk", reynolds: 
            "effects": {"collision": {"model": model, "tau": tau},
                        "force": {"model": "guo", "reynolds": reynolds},
                        "walls": {"model": "bounce_back", "sides": "channel"}},
-           "time": {"t_viscous": 20.0, "steady_tol": steady_tol, "check_every": 200, "kernel": kernel}}
+           "time": {"t_viscous": 20.0, "steady_tol": steady_tol, "check_every": 200, "implementation": implementation}}
     scene = sc.from_dict(raw, "<lbm_channel>")
     t0 = time.perf_counter()
     traj = lbm.simulate(scene)

@@ -21,7 +21,7 @@ Zou & He's rule at the corners too (corners = "zou_he") leaves a steady odd-even
 the nodal flux along x near the outlet, ~10 % at H = 8 (measured; tests/test_lbm_pressure.py).
 `apply` is the specification; the fused numba path runs the same arithmetic term by term
 (reference.lbm.kernels.zou_he, inside the compiled stepping loop) and agrees with it to round-off
-(tests/test_lbm_pressure.py); time.kernel = "numpy" runs this module.
+(tests/test_lbm_pressure.py); time.implementation = "numpy" runs this module.
 """
 from __future__ import annotations
 

@@ -19,7 +19,7 @@ from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .forces import Model, System, fcc_lattice
 from .. import effects as fx
 from ..integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, energy_guard, n_samples,
-                           sample_steps, start)
+                           sample_steps, start, step_count, time_fields)
 from ..integrators import run as run_steps
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, nonnegative, positive
@@ -47,16 +47,11 @@ METHOD = fx.method(
             "seed": Field("int", 1, "random seed of the velocities", low=0, low_inclusive=True),
         },
         "time": {
-            "integrator": Field("str", "velocity_verlet", "time integrator", tuple(INTEGRATORS)),
-            "dt": positive("time step h, tau"),
-            "t_end": positive("end time, tau"),
-            "sample_every": Field("int", 1, "steps between samples", low=0),
+            **time_fields("integrator", "dt", "t_end", "sample_every"),
             "skin": nonnegative("Verlet-list skin, sigma (LAMMPS `neighbor 0.3 bin`)", 0.3),
             "average_from": nonnegative("observables average the samples at t >= average_from "
                                         "(the equilibration before it is discarded), tau", 0.0),
-            "blowup": Field("float", 1e6, "divergence when |E| exceeds blowup * max(|E0|, N eps)", low=1.0),
-            "kernel": Field("str", "numba", "force loop: numba (half Verlet list, reference/md/kernels.py) "
-                            "or numpy (all pairs, O(N^2): the array statement of the law)", ("numba", "numpy")),
+            **time_fields("blowup", "implementation"),  # numba: a half Verlet list; numpy: all pairs, O(N^2)
         },
     },
 )
@@ -116,7 +111,7 @@ def resources(scene) -> Resources:
     rc = scene.effects["pair"].params["cutoff"] if "pair" in scene.effects else 0.0
     per_atom = 1.3 * 2.0 * np.pi / 3.0 * (rc + tm["skin"]) ** 3 * g["density"] + 8
     mem = 8.0 * (6 * samples * n + 5 * samples + 60 * n) + 4.0 * n * per_atom
-    if tm["kernel"] == "numpy":
+    if tm["implementation"] == "numpy":
         mem += 8.0 * 14 * n * (n - 1) / 2
     keys = ("geometry.cells", "time.sample_every", "time.t_end", "time.dt")
     return Resources(mem, steps, keys, f"{samples:.3g} samples of {n:.0f} atoms",
@@ -152,7 +147,7 @@ def simulate(scene) -> Trajectory:
     t0 = time.perf_counter()
     model = Model(scene)
     tm, s = scene.time, model.sys
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     setup = time.perf_counter() - t0
     t, x, v, pe, vir, run_s = run(model, tm["dt"], n_steps, tm["integrator"], tm["sample_every"], tm["blowup"])
     ke = 0.5 * np.einsum("n,snd,snd->s", s.m, v, v)

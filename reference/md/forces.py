@@ -86,7 +86,7 @@ class Model:
         self.tail_energy = self.by["tail"].energy if "tail" in self.by else 0.0
         self.tail_pressure = self.by["tail"].pressure if "tail" in self.by else 0.0
         self.eps = self.pair.epsilon if self.pair else 1.0
-        self.kernel, self.skin = scene.time["kernel"], scene.time["skin"]
+        self.kernel, self.skin = scene.time["implementation"], scene.time["skin"]
         self.dof = 3 * s.n if self.bath else max(3 * s.n - 3, 1)
         self.epot = self.virial = 0.0
         self.rebuilds, self.listed, self.calls = 0, 0, 0

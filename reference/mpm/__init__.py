@@ -24,7 +24,7 @@ from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .bodies import BODY, check_bodies, count, seed
 from .grid import K, Grid
-from ..integrators import n_samples, sample_steps, samples_note
+from ..integrators import n_samples, sample_steps, samples_note, time_fields
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -55,13 +55,10 @@ METHOD = fx.method(
             "transfer": Field("str", "flip", "particle-grid transfer", TRANSFERS),
             "flip_ratio": Field("float", None, "FLIP fraction a of the PIC/FLIP blend (transfer = flip; "
                                 "default 1)", low=0.0, low_inclusive=True, high=1.0),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (cfl times the CFL bound)", ("auto",), low=0.0),
+            **time_fields("dt", dt="auto"),  # auto: cfl times the CFL bound
             "cfl": Field("float", 0.5, "auto dt as a fraction of the CFL bound: < 1, as the pre-flight "
                          "limit dt < bound is strict", low=0.0, high=1.0, high_inclusive=False),
-            "t_end": positive("end time, s"),
-            "samples": Field("int", 50, "sample intervals", low=0, low_inclusive=False),
-            "kernel": Field("str", "numba", "transfer implementation", ("numba", "numpy")),
-            "blowup": positive("divergence when the energy exceeds blowup x its scale", 10.0),
+            **time_fields("t_end", "samples", "implementation", "blowup", samples=50, blowup=10.0),
         },
     },
 )
@@ -194,7 +191,7 @@ def preflight(scene) -> list[Limit]:
 
 
 def _stepper(scene, S):
-    if scene.time["kernel"] == "numpy":
+    if scene.time["implementation"] == "numpy":
         from .transfer import step
         return step
     from .kernels import step
@@ -241,5 +238,6 @@ def simulate(scene) -> Trajectory:
     return Trajectory(idx * dt, xs, vs, en.sum(1),
                       fields=dict(ke=en[:, 0], se=en[:, 1], pe=en[:, 2], J=Js, m=S.m, body=S.body),
                       meta=dict(steps=n_steps, dt=dt, setup_s=setup, run_s=run_s, n_particles=N,
-                                n_nodes=S.grid.G, kernel=tm["kernel"], terms=S.terms, limit=cfl_bound(scene),
+                                n_nodes=S.grid.G, implementation=tm["implementation"], terms=S.terms, limit=cfl_bound(scene),
+                                kernel=tm["implementation"],  # the old name of implementation, kept
                                 particle_steps=N * n_steps, dx=S.grid.dx, d=S.d))

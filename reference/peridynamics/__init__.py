@@ -20,13 +20,15 @@ first force evaluation (at x0, stretch 0, so s0 = s00 there and bonds can break 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from .. import effects as fx
 from . import bonds as pb
 from .terms import AXES, critical_stretch, micromodulus
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, sample_steps
+from ..integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, TIME, check_sampling, integrate, sample_steps,
+                           step_count, time_fields)
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from ..trajectory import Trajectory
@@ -54,12 +56,9 @@ METHOD = fx.method(
             "seed": Field("int", 0, "random seed"),
         },
         "time": {
-            "integrator": Field("str", "velocity_verlet", "time integrator, or 'static' (linear solve)",
-                                tuple(INTEGRATORS) + ("static",)),
-            "dt": positive("time step h, s", 1.0),
-            "t_end": positive("end time, s", 1.0),
-            "sample_every": Field("int", 1, "steps between samples", low=0),
-            "blowup": Field("float", 1e6, "divergence when |E| exceeds blowup * |E0|", low=1.0),
+            **time_fields("integrator", "dt", "t_end", "sample_every", "blowup", dt=1.0, t_end=1.0),
+            "integrator": replace(TIME["integrator"], doc="time integrator, or 'static' (linear solve)",
+                                  choices=tuple(INTEGRATORS) + ("static",)),
         },
     },
 )
@@ -164,7 +163,7 @@ def simulate(scene) -> Trajectory:
     if scene.time["integrator"] == "static":
         return _static(scene, body, terms, c, t0)
     tm = scene.time
-    dt, n_steps = tm["dt"], max(1, int(round(tm["t_end"] / tm["dt"])))
+    dt, n_steps = tm["dt"], step_count(tm["t_end"], tm["dt"])
     idx = sample_steps(n_steps, tm["sample_every"])
     names = {t.spec.effect for t in terms}
     alive = np.ones(body.B, bool)

@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start
+from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start, time_fields
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive
 from .geometry import build_layout, counts
@@ -60,14 +60,10 @@ METHOD = fx.method(
             "seed": Field("int", 0, "random seed of the perturbation"),
         },
         "time": {
-            "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)", ("auto",), low=0.0),
-            "t_end": positive("end time, s"),
-            "samples": Field("int", 20, "number of sample intervals", low=0),
+            # dt auto: the smallest pre-flight limit; implementation numba: reference/sph/kernels.py
+            **time_fields("integrator", "dt", "t_end", "samples", integrator="semi_implicit_euler", dt="auto"),
             "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
-            "kernel": Field("str", "numba", "pair loops: numba (binned, compiled: reference/sph/kernels.py) "
-                            "or numpy (the readable statement of each term); equal to round-off",
-                            ("numba", "numpy")),
+            **time_fields("implementation"),
         },
     },
 )
@@ -224,7 +220,7 @@ def resolve_dt(scene) -> float:
 def preflight(scene) -> list[Limit]:
     """One refused Limit on time.dt per time-step criterion (CFL, force, viscous, and those the
     declared models own), named; a model's integrator requirement (terms.REQUIRES) and a
-    pair term without a compiled loop under time.kernel = numba are SceneErrors here, before
+    pair term without a compiled loop under time.implementation = numba are SceneErrors here, before
     anything is built."""
     for name, eff in scene.effects.items():
         need = _terms.REQUIRES.get((name, eff.model), {})
@@ -232,9 +228,9 @@ def preflight(scene) -> list[Limit]:
             raise SceneError(scene.path, "time.integrator", f"effects.{name} = {eff.model} needs "
                              f"time.integrator in {need['time.integrator']}", need["time.integrator"])
         spec = fx.TERMS[("sph", name)][eff.model]
-        if scene.time["kernel"] == "numba" and "pairs" in spec.needs and not _terms.COMPILED.get((name, eff.model)):
+        if scene.time["implementation"] == "numba" and "pairs" in spec.needs and not _terms.COMPILED.get((name, eff.model)):
             raise SceneError(scene.path, f"effects.{name}", f"model {eff.model!r} has no compiled pair "
-                             "loop; run it with time.kernel = \"numpy\" (the readable path)", ("numpy",))
+                             "loop; run it with time.implementation = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
     # an auto dt is shrunk to fit the samples; a given one is kept (simulate)
     fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, max(1, math.ceil(scene.time["t_end"] / dt - 1e-9)))
@@ -255,7 +251,7 @@ def resources(scene) -> Resources:
     nf, nw = counts(dict(g, wall_layers=layers), scene.path)
     ratio = kernel.support * g["h_factor"]  # r_cut / dx
     pairs = (nf + nw) * math.pi * ratio ** 2 / 2
-    if tm["kernel"] == "numba":
+    if tm["implementation"] == "numba":
         pair_bytes = FastPairs.capacity_bytes(nf + nw, ratio)
     else:
         pair_bytes = 8.0 * (12 + 3 * 2.9 * 2) * pairs
@@ -271,7 +267,7 @@ def resources(scene) -> Resources:
 
 def build(scene):
     """The State with its terms built from the declared effects only, and accel(x, v): the
-    compiled pair loops (time.kernel = numba, reference/sph/fast.py) or the numpy terms."""
+    compiled pair loops (time.implementation = numba, reference/sph/fast.py) or the numpy terms."""
     S = State(scene)
     S.eos = S.eos_inverse = None
     terms = fx.build_terms(scene, S)
@@ -279,7 +275,7 @@ def build(scene):
     xw0, vw = S.layout.walls, S.layout.wall_v
     nf = S.nf
     clock = {"t": 0.0}
-    P = FastPairs(S, terms, scene.path) if scene.time["kernel"] == "numba" else None
+    P = FastPairs(S, terms, scene.path) if scene.time["implementation"] == "numba" else None
     S.fast = P  # the compiled pair list (tests read its rebuild count)
     part = lambda name: [t.parts[name] for t in terms if name in t.parts]  # noqa: E731
     split, returned, prepare = part("split"), part("returned"), part("prepare")

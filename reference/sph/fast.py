@@ -1,10 +1,10 @@
-"""The compiled path of reference.sph (time.kernel = "numba"): the chapter's binned counting
+"""The compiled path of reference.sph (time.implementation = "numba"): the chapter's binned counting
 sort (10.2.5, reference.neighbors.Bins) and one compiled walk over the bins list the pairs
 within the support plus a skin (a Verlet list, kept until a particle has moved half the
 skin), and compiled loops over that list sum the declared terms each step
 (reference/sph/kernels.py). Each pair term of terms.py names its loop (`fast=`); the force
 terms are fused into one loop. A declared pair term without one is refused (SceneError):
-its scene runs with time.kernel = "numpy", the readable statement, by choice.
+its scene runs with time.implementation = "numpy", the readable statement, by choice.
 
 Arrays in bin order carry a trailing s (xs, fl, ...); `unsort` maps a sum back to particle order.
 """
@@ -39,7 +39,7 @@ def fused_codes(terms, path):
         if fast is None:
             raise SceneError(path, f"effects.{t.spec.effect}",
                              f"model {t.spec.model!r} has no compiled pair loop; run it with "
-                             "time.kernel = \"numpy\" (the readable path)", ("numpy",))
+                             "time.implementation = \"numpy\" (the readable path)", ("numpy",))
         if isinstance(fast, dict):
             for k, v in fast.items():
                 if k in codes:

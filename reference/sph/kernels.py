@@ -12,7 +12,7 @@ round-off: tests/test_sph_fast.py). s, t are positions in bin order: the engine 
 v, m, rho, p in that order and scatters the sums back (reference/sph/fast.py).
 
 Model codes: the terms in terms.py name theirs (`fast=` in each factory); a model without one
-has no compiled loop and needs time.kernel = "numpy".
+has no compiled loop and needs time.implementation = "numpy".
 """
 from __future__ import annotations
 

@@ -428,7 +428,7 @@ def transport_velocity(p, S):
 
 
 # the pair models with a compiled loop (their `fast` part: reference/sph/kernels.py, fast.py);
-# pre-flight refuses a pair model without one under time.kernel = "numba"
+# pre-flight refuses a pair model without one under time.implementation = "numba"
 COMPILED = {(e, m): True for e, m in [
     ("density", "summation"), ("density", "continuity"), ("density", "continuity_half_step"),
     ("walls", "dummy"), ("walls", "fixed"), ("walls", "repulsive"),

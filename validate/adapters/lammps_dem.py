@@ -23,6 +23,7 @@ import numpy as np
 
 from reference.dem import System, built_terms, resources
 from reference.preflight import check_resources
+from reference.schema import step_count
 from reference.trajectory import Trajectory
 from ..cases import ROOT
 from ..results import atomic_write
@@ -33,6 +34,24 @@ OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
 # the effects this translator places; each model declares its own LAMMPS text (`lammps`)
 TRANSLATED = ("contact", "damping", "friction", "gravity", "wall", "bond", "bond_damping", "cohesion",
               "pair_damping", "rigid")
+_BUILT: dict = {}  # the last scene's (System, terms): supports() and run() of one run build them once
+
+
+def built(scene):
+    """(System, built terms) of the scene, built once per scene content in a process: supports,
+    the input files and run all read the same ones (they only read them). The resource budget is
+    checked first: the terms are built on the particles."""
+    key = (scene.path, _content(scene))
+    if _BUILT.get("key") != key:
+        _BUILT.clear()
+        check_resources(scene, resources(scene))
+        s = System(scene)
+        _BUILT.update(key=key, value=(s, built_terms(scene, s)))
+    return _BUILT["value"]
+
+
+def _content(scene) -> str:
+    return json.dumps(_plain(scene.raw), sort_keys=True, default=str)
 
 
 def supports(scene):
@@ -41,8 +60,7 @@ def supports(scene):
     extra = sorted(set(scene.effects) - set(TRANSLATED))
     if extra:
         return f"effects {extra} have no LAMMPS translation here"
-    check_resources(scene, resources(scene))  # the terms are built on the particles: not beyond the budget
-    terms = built_terms(scene, System(scene))
+    _, terms = built(scene)
     for eff, t in terms.items():
         if "lammps" not in t.parts:
             why = t.parts.get("lammps_na", "declares no LAMMPS translation")
@@ -51,7 +69,7 @@ def supports(scene):
         return "a contact damping law without a contact law"
     if scene.time["integrator"] != "velocity_verlet":
         return f"fix nve/sphere is velocity Verlet; the scene asks for {scene.time['integrator']}"
-    n = max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
+    n = step_count(scene.time["t_end"], scene.time["dt"])
     if n % scene.time["sample_every"]:
         return "t_end/dt is not a multiple of time.sample_every (LAMMPS samples every N steps)"
     return None
@@ -106,11 +124,12 @@ def _pair(terms, s: System) -> list[str]:
             + [f"pair_coeff * * {st.split()[0]} {c}" for st, c in styles])
 
 
-def script(scene, s: System, data: str) -> list[str]:
-    """The LAMMPS commands up to (not including) the run."""
+def script(scene, s: System, data: str, terms=None) -> list[str]:
+    """The LAMMPS commands up to (not including) the run; terms: the scene's built terms
+    (default built(scene)'s)."""
     bnd = " ".join("p" if p else "s" for p in s.periodic)
     skin = float(scene.time["skin"] * s.R.max())
-    terms = built_terms(scene, s)
+    terms = built(scene)[1] if terms is None else terms
     lines = ["units si", f"atom_style {atom_style(terms)}", "atom_modify map array", f"boundary {bnd}",
              "newton off", "comm_modify vel yes", f"read_data {data}"]
     if "bond" in terms:
@@ -135,11 +154,11 @@ def script(scene, s: System, data: str) -> list[str]:
     return lines
 
 
-def _save(scene, s):
-    key = hashlib.sha1(json.dumps(_plain(scene.raw), sort_keys=True, default=str).encode()).hexdigest()[:8]
+def _save(scene, s, terms=None):
+    key = hashlib.sha1(_content(scene).encode()).hexdigest()[:8]
     stem = OUT / f"{scene.id}-{key}"
     data = stem.parent / (stem.name + ".data")
-    atomic_write(data, data_file(s, built_terms(scene, s)))
+    atomic_write(data, data_file(s, built(scene)[1] if terms is None else terms))
     return stem, data
 
 
@@ -148,15 +167,17 @@ def _plain(d):
     return thaw(d)
 
 
-def write_input(scene, s: System | None = None):
+def write_input(scene, s: System | None = None, terms=None):
     """Write reports/lammps/<case>-<hash>.in and .data (rerunnable with lmp -in alone, a dump
-    of every sample); returns (input path, data path, dump path, the setup lines)."""
-    s = s or System(scene)
-    stem, data = _save(scene, s)
+    of every sample); returns (input path, data path, dump path, the setup lines). s, terms:
+    the scene's System and built terms (default built(scene)'s)."""
+    if s is None or terms is None:
+        s, terms = built(scene)
+    stem, data = _save(scene, s, terms)
     tm = scene.time
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     every = tm["sample_every"]
-    setup = script(scene, s, data.name)
+    setup = script(scene, s, data.name, terms)
     dump = stem.parent / (stem.name + ".dump")
     saved = setup + [f"dump out all custom {every} {dump.name} id xu yu zu vx vy vz fx fy fz omegax omegay omegaz",
                      "dump_modify out sort id format float %.17g", f"run {n_steps}"]
@@ -168,10 +189,10 @@ def write_input(scene, s: System | None = None):
 
 def run(scene) -> Trajectory:
     t0 = time.perf_counter()
-    s = System(scene)
-    inp, data, dump, setup = write_input(scene, s)
+    s, terms = built(scene)
+    inp, data, dump, setup = write_input(scene, s, terms)
     tm = scene.time
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     every = tm["sample_every"]
     np_ = ranks()
     t1 = time.perf_counter()

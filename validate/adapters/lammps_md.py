@@ -29,6 +29,7 @@ import numpy as np
 from reference import effects as fx
 from reference.md import System
 from reference.scene import thaw
+from reference.schema import step_count
 from reference.trajectory import Trajectory
 from ..cases import ROOT
 from ..results import atomic_write
@@ -55,7 +56,7 @@ def supports(scene):
 
 
 def _steps(scene) -> int:
-    return max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
+    return step_count(scene.time["t_end"], scene.time["dt"])
 
 
 def _f(v) -> str:

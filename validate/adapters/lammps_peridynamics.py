@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from reference import peridynamics as pd
+from reference.schema import step_count
 from reference.trajectory import Diverged, Trajectory
 from . import effects_outside
 from .lammps_core import NAN_GUARD, ranks, run_script
@@ -41,7 +42,7 @@ def supports(scene):
         "grips": {"velocity"}})
     if reason:
         return reason
-    n = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n = step_count(tm["t_end"], tm["dt"])
     if n % tm["sample_every"]:
         return f"steps ({n}) must be a multiple of time.sample_every ({tm['sample_every']}) for chunked runs"
     return None
@@ -89,7 +90,7 @@ def run(scene) -> Trajectory:
     body, terms, c, s00, alpha, breaks = pd.build(scene)
     v0 = pd.initial_velocity(scene, body)
     tm = scene.time
-    n_steps = max(1, int(round(tm["t_end"] / tm["dt"])))
+    n_steps = step_count(tm["t_end"], tm["dt"])
     chunks = n_steps // tm["sample_every"]
     digest = hashlib.sha1(json.dumps(scene.raw, sort_keys=True, default=str).encode()).hexdigest()[:10]
     stem = f"{scene.id}-{digest}"  # one input per distinct scene (overrides included)

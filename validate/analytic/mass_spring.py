@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from reference.schema import SceneError
+from reference.schema import SceneError, step_count
 from . import SOLUTIONS, VALUES
 
 
@@ -104,5 +104,5 @@ def chain_dt_crit(scene) -> float:
 def euler_energy_growth(scene) -> float:
     """(1 + h^2 w^2)^n: exact energy factor of explicit Euler on a harmonic oscillator."""
     w2 = _k(scene, "tether", "linear")["k"] / scene.geometry["mass"]
-    n = max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
+    n = step_count(scene.time["t_end"], scene.time["dt"])
     return float((1 + scene.time["dt"] ** 2 * w2) ** n)

@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from reference.schema import step_count
 from . import benchmark
 
 
@@ -47,13 +48,12 @@ def _time(engine, scene, repeats):
 
 
 def _lammps_loop(scene) -> float:
-    from reference.dem import System
     from ..adapters import lammps_dem
     from ..adapters.child import run_isolated
-    s = System(scene)
-    stem, data = lammps_dem._save(scene, s)
-    lines = lammps_dem.script(scene, s, str(data))
-    n = max(1, int(round(scene.time["t_end"] / scene.time["dt"])))
+    s, terms = lammps_dem.built(scene)
+    stem, data = lammps_dem._save(scene, s, terms)
+    lines = lammps_dem.script(scene, s, str(data), terms)
+    n = step_count(scene.time["t_end"], scene.time["dt"])
     return run_isolated(_timed_run, lines, n, keep=True)
 
 
