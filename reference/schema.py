@@ -95,6 +95,21 @@ def step_count(t_end: float, dt: float) -> int:
     return int(steps_of(t_end, dt))
 
 
+def steps_covering(t_end: float, dt: float) -> int:
+    """The steps that reach t_end at a step of at most dt: ceil(t_end / dt) (a t_end that is a
+    whole number of steps to round-off is not one more), at least one. The rule of the methods
+    whose dt may be 'auto' (mpm, sph): dt is a stability bound that a rounded count could pass."""
+    return max(1, math.ceil(t_end / dt - 1e-9))
+
+
+def sampled_steps(t_end: float, samples: int, dt: float) -> tuple[int, int, float]:
+    """A run of length t_end sampled exactly `samples` times at a step of at most dt:
+    (per, steps, step) with per = ceil(t_end / samples / dt) steps between samples, steps =
+    per samples and the step shrunk to t_end / steps (sph's dt = 'auto' and its peers)."""
+    per = max(1, math.ceil(t_end / samples / dt))
+    return per, per * samples, t_end / (per * samples)
+
+
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 

@@ -1,11 +1,59 @@
 """cases/README.md, generated from the registries themselves (`partival effects --markdown`)."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 from reference import effects as fx
 from reference import scene as sc
 from reference.effects import field_doc
+from reference.integrators import AUTO_DT, TIME
+from reference.schema import sampled_steps, step_count, steps_covering
 from .analytic import SOLUTIONS, VALUES
 from .observables import OBSERVABLES
+
+
+def shared(field, name: str) -> bool:
+    """Whether `field` is the shared [time] field `name` (its default aside; dt: or AUTO_DT)."""
+    return any(replace(field, default=None) == replace(f, default=None) for f in (TIME[name], AUTO_DT)[:1 + (name == "dt")])
+
+
+def _users(name: str) -> str:
+    """The methods whose [time] table takes the shared field `name`."""
+    return ", ".join(f"`{m}`" for m, spec in sorted(fx.METHODS.items())
+                     if name in spec.sections.get("time", {}) and shared(spec.sections["time"][name], name))
+
+
+def vocabulary() -> list[str]:
+    """One name for each idea: the shared [time] fields (reference/integrators.py TIME, which
+    each method's schema takes with time_fields), the step-count rules and the renamed keys."""
+    fx.load_all()
+    out = ["## Vocabulary", "",
+           "One name for each idea, the same in every method. The shared `[time]` fields are declared once",
+           "(`reference/integrators.py`, `TIME`; a method may set its own default, and `dt` may be `'auto'`):", ""]
+    out += [f"- {field_doc(k, f)}. Methods: {_users(k)}." for k, f in TIME.items()]
+    own = [(m, k, f) for m, spec in sorted(fx.METHODS.items()) for k, f in spec.sections.get("time", {}).items()
+           if k in TIME and not shared(f, k)]
+    out += ["", "Where a method gives a shared name its own choices or meaning, its field says so:", ""]
+    out += [f"- `{m}`: {field_doc(k, f)}." for m, k, f in own]
+    out += ["",
+            "- `time.implementation` is how a method computes (compiled loops or the readable numpy statement; "
+            "`lattice_gas` and `automata` name their own engines). `geometry.kernel` (`sph`) is the smoothing "
+            "kernel W, a physical choice: a kernel is never the implementation.",
+            "- `time.sample_every` and `time.samples` are two ideas, each with one meaning: a stride (steps "
+            "between samples) where the scene fixes the step (`dt` or `steps`: the LAMMPS and Golly "
+            "translations sample every N steps, as the stride says), and a count of sample intervals where "
+            "`dt` may be `'auto'` (`mpm`, `sph`): the pre-flight picks the step, so a stride would make the "
+            "number of samples follow it. A method takes the one that fits how it steps, not both.",
+            f"- The step count, one definition each: `{step_count.__name__}(t_end, dt)` = round(t_end / dt), at "
+            f"least one (`reference/schema.py`; every engine, adapter and judge); where `dt` may be `'auto'` "
+            f"(`mpm`, `sph`), `{steps_covering.__name__}(t_end, dt)` = ceil(t_end / dt), at least one, so that "
+            f"the step stays at or below the stability bound; `{sampled_steps.__name__}(t_end, samples, dt)` for a run "
+            "sampled exactly `samples` times (`sph` with `dt = 'auto'`, and its peers).", "",
+            "Old spellings still load, renamed by the loader in the file, in `--set`, in `[quick]`, in every "
+            "`set`/`against_set` table and sweep `parameter`; the run's notes and one stderr line name the file, "
+            "the old key and the new one:", "", "| old key | new key |", "|---|---|"]
+    out += [f"| `{old}` | `{new}` |" for old, new in sc.RENAMED.items()] + [""]
+    return out
 
 
 def markdown() -> str:
@@ -21,6 +69,7 @@ def markdown() -> str:
         out += [f"### {name}", ""] + [f"- {field_doc(k, f)}" for k, f in fields.items()] + [""]
     out += ["`[quick]`: dotted overrides (`\"time.t_end\" = 1.0`) applied in the short mode that the tests",
             "and `partival report --quick` use.", ""]
+    out += vocabulary()
     for mname, m in sorted(fx.METHODS.items()):
         out += [f"## Method `{mname}` — {m.title} (chapter {m.chapter})", "",
                 f"Term stages, in order: {', '.join(m.stages)}.", ""]

@@ -24,7 +24,7 @@ from scipy.sparse.linalg import eigsh, splu
 from . import lattice as bl
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .. import effects as fx
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, run, start
+from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, run, start, time_fields
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory
@@ -59,8 +59,7 @@ METHOD = fx.method(
         },
         "time": {
             "solver": Field("str", "direct", "static solution route", ("direct", "dynamics")),
-            "integrator": Field("str", "velocity_verlet", "integrator of the dynamics", tuple(INTEGRATORS)),
-            "dt": positive("time step h of the dynamics, s", 0.5),
+            **time_fields("integrator", "dt", dt=0.5),  # of the dynamics
             "tolerance": positive("relative residual sum|F| / sum|f_ext| at which the dynamics stops", 1e-6),
             "max_steps": Field("int", 2_000_000, "step limit of the dynamics", low=1, low_inclusive=True),
             "check_every": Field("int", 50, "steps between residual checks", low=1, low_inclusive=True),

@@ -26,7 +26,7 @@ from .bodies import BODY, check_bodies, count, seed
 from .grid import K, Grid
 from ..integrators import n_samples, sample_steps, samples_note, time_fields
 from ..preflight import Limit, Resources, steps_of
-from ..schema import Field, SceneError, positive
+from ..schema import Field, SceneError, positive, steps_covering
 from ..trajectory import Diverged, Trajectory
 
 TRANSFERS = ("pic", "flip", "apic", "mls")
@@ -182,7 +182,7 @@ def preflight(scene) -> list[Limit]:
     from .limits import cfl_reason
     dt = resolve_dt(scene)
     limits = [Limit("time.dt", dt, cfl_bound(scene), cfl_reason(scene))]
-    limits += samples_note(scene, max(1, int(math.ceil(scene.time["t_end"] / dt - 1e-9))))
+    limits += samples_note(scene, steps_covering(scene.time["t_end"], dt))
     damp = scene.effects.get("damping")
     if damp is not None:
         limits.append(Limit("time.dt", dt, 2.0 / damp.params["c"], f"grid damping: the explicit decay "
@@ -204,7 +204,7 @@ def simulate(scene) -> Trajectory:
     S = State(scene)
     tm = scene.time
     dt = resolve_dt(scene)
-    n_steps = max(1, int(math.ceil(tm["t_end"] / dt - 1e-9)))
+    n_steps = steps_covering(tm["t_end"], dt)
     per = max(1, n_steps // tm["samples"])
     idx = sample_steps(n_steps, per)
     N = len(S.x)

@@ -24,7 +24,7 @@ from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start, time_fields
 from ..preflight import Limit, Resources, steps_of
-from ..schema import Field, SceneError, positive
+from ..schema import Field, SceneError, positive, sampled_steps, steps_covering
 from .geometry import build_layout, counts
 from .smoothing import KERNELS
 from .fast import FastPairs, fluid_bin_order, reorder_fluid
@@ -233,7 +233,7 @@ def preflight(scene) -> list[Limit]:
                              "loop; run it with time.implementation = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
     # an auto dt is shrunk to fit the samples; a given one is kept (simulate)
-    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, max(1, math.ceil(scene.time["t_end"] / dt - 1e-9)))
+    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, steps_covering(scene.time["t_end"], dt))
     return [Limit("time.dt", dt, bound, f"{_reason(scene, k)}: bound {bound:.4g} s")
             for k, bound in limits(scene).items()] + fewer
 
@@ -329,12 +329,10 @@ def simulate(scene) -> Trajectory:
     S, terms, x0, v0, accel = build(scene)
     tm = scene.time
     if tm["dt"] == "auto":  # shrink dt so that the samples fall exactly on t_end k / samples
-        per = max(1, math.ceil(tm["t_end"] / tm["samples"] / resolve_dt(scene)))
-        n_steps = per * tm["samples"]
-        dt = tm["t_end"] / n_steps
+        per, n_steps, dt = sampled_steps(tm["t_end"], tm["samples"], resolve_dt(scene))
     else:  # an explicit dt is used as given (stability scans): samples every `per` steps and last
         dt = resolve_dt(scene)
-        n_steps = max(1, math.ceil(tm["t_end"] / dt - 1e-9))
+        n_steps = steps_covering(tm["t_end"], dt)
         per = max(1, n_steps // tm["samples"])
     S.dt = dt
     back = slice(None)  # stored order -> the layout's order of the fluid, for the samples

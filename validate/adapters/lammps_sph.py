@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from reference.schema import sampled_steps
 from reference.trajectory import Trajectory
 from ..results import atomic_write
 from .child import EngineError
@@ -67,8 +68,7 @@ def build_script(scene):
     H = S.r_cut  # Lucy support = the scene kernel's support radius
     c0, alpha = scene.effects["eos"].params["c0"], scene.effects["viscosity"].params["alpha"]
     dt = sph.resolve_dt(scene)
-    per = max(1, int(np.ceil(tm["t_end"] / tm["samples"] / dt)))
-    dt = tm["t_end"] / (per * tm["samples"])
+    per, _, dt = sampled_steps(tm["t_end"], tm["samples"], dt)
     walls = S.layout.walls
     pts = np.vstack([x0, walls])
     lo, hi = pts.min(0) - 2 * H, pts.max(0) + 2 * H

@@ -15,11 +15,11 @@ and periodic scenes use a periodic DomainManager. Differences are recorded in me
 """
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
+from reference.schema import sampled_steps
 from reference.trajectory import Trajectory
 from ..cache import dist_version
 from . import Adapter, register
@@ -66,7 +66,7 @@ def _inputs(scene):
     S, _, x0, v0, _ = sph.build(scene)
     e, g, tm = scene.effects, scene.geometry, scene.time
     dt = sph.resolve_dt(scene)
-    per = max(1, math.ceil(tm["t_end"] / tm["samples"] / dt))
+    per, _, dt = sampled_steps(tm["t_end"], tm["samples"], dt)
     eos = e["eos"]
     gp = e["gravity"].params if "gravity" in e else {"gx": 0.0, "gy": 0.0}
     visc = e.get("viscosity")
@@ -79,7 +79,7 @@ def _inputs(scene):
                 gamma=eos.params.get("gamma", 1.0), gx=gp["gx"], gy=gp["gy"],
                 alpha=visc.params["alpha"] if visc is not None and visc.model == "artificial" else 0.0,
                 nu=visc.params["nu"] if visc is not None and visc.model == "morris" else 0.0,
-                box=S.layout.box.tolist(), dt=tm["t_end"] / (per * tm["samples"]), per=per,
+                box=S.layout.box.tolist(), dt=dt, per=per,
                 samples=tm["samples"], summation=e["density"].model == "summation" if "density" in e else False)
 
 

@@ -17,6 +17,7 @@ import os
 
 import numpy as np
 
+from reference.schema import steps_covering
 from reference.trajectory import Trajectory
 from ..cache import dist_version
 from . import Adapter, effects_outside, register
@@ -66,7 +67,7 @@ def _inputs(scene, steps=None, per=None):
     S = mpm.State(scene)
     dt = mpm.resolve_dt(scene)
     tm = scene.time
-    n = steps or max(1, int(np.ceil(tm["t_end"] / dt - 1e-9)))
+    n = steps or steps_covering(tm["t_end"], dt)
     walls = scene.effects.get("walls")
     sides = [int(walls is not None and s in walls.params["sides"]) for s in ("left", "right", "bottom", "top")]
     return dict(x=S.x, v=S.v, m=S.m, V0=S.V0, F=S.F, n=list(S.grid.n), dx=S.grid.dx, dt=dt,
