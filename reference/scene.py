@@ -175,8 +175,8 @@ def _deprecated(path, where: str, old: str, new: str) -> str:
 
 def _modern(table: Mapping, path, where: str, notes: list, prefix: str = "") -> dict:
     """A copy of `table` (a scene table at dotted `prefix`, or an override table with prefix '')
-    with each old key renamed, nested tables too; `notes` collects the deprecation notes. Both
-    spellings of one key is an error."""
+    with each old key renamed, descending only where an old key lies (a file's depth is the
+    user's); `notes` collects the deprecation notes. Both spellings of one key is an error."""
     out = {}
     for k, v in table.items():
         new = _rename(prefix + str(k))
@@ -186,7 +186,10 @@ def _modern(table: Mapping, path, where: str, notes: list, prefix: str = "") -> 
                 raise SceneError(path, new, f"given twice{f' in {where}' if where else ''}: as {new} and under "
                                  f"its old name {old}; keep {new}", (new,))
             notes.append(_deprecated(path, where, old, new))
-        out[k] = _modern(v, path, where, notes, f"{prefix}{k}.") if isinstance(v, Mapping) else v
+        inside = f"{prefix}{k}."
+        if isinstance(v, Mapping) and any(o.startswith(inside) for o in RENAMED):
+            v = _modern(v, path, where, notes, inside)
+        out[k] = v
     return out
 
 
@@ -200,29 +203,38 @@ def modern_sets(sets: Mapping[str, Any], path, origin: str = "--set") -> tuple[d
 def modern_raw(raw: Mapping, path) -> tuple[dict, tuple]:
     """A copy of the raw file with every old key renamed -> (raw, deprecation notes): the tables,
     [quick], each check's and study's `set` and `against_set`, each sweep's `parameter`, each
-    work-precision series' `set`."""
+    work-precision series' `set`. What it changes is copied; the caller's raw is left alone."""
     notes: list = []
-    raw = _modern(copy.deepcopy(thaw(raw)), path, "", notes)  # [time] and the other tables
-    if isinstance(raw.get("quick"), dict):
+    raw = _modern(raw, path, "", notes)  # [time] and the other tables
+    if isinstance(raw.get("quick"), Mapping):
         raw["quick"] = _modern(raw["quick"], path, "[quick]", notes)
     for name in ("expect", "convergence", "workprecision", "stability"):
         tables = raw.get(name)
-        listed = isinstance(tables, list)
-        for i, t in enumerate(tables if listed else [tables] if isinstance(tables, dict) else []):
-            if not isinstance(t, dict):
-                continue
-            where = f"{name}.{i}" if listed else name
-            for key in ("set", "against_set"):
-                if isinstance(t.get(key), dict):
-                    t[key] = _modern(t[key], path, f"{where}.{key}", notes)
-            new = _rename(t["parameter"]) if isinstance(t.get("parameter"), str) else None
-            if new:
-                notes.append(_deprecated(path, f"{where}.parameter", t["parameter"], new))
-                t["parameter"] = new
-            for k, series in enumerate(t["series"] if isinstance(t.get("series"), list) else []):
-                if isinstance(series, dict) and isinstance(series.get("set"), dict):
-                    series["set"] = _modern(series["set"], path, f"{where}.series.{k}.set", notes)
+        listed = isinstance(tables, (list, tuple))
+        fixed = [_modern_study(t, path, f"{name}.{i}" if listed else name, notes) if isinstance(t, Mapping) else t
+                 for i, t in enumerate(tables if listed else [tables])]
+        if listed:
+            raw[name] = fixed
+        elif isinstance(tables, Mapping):
+            raw[name] = fixed[0]
     return raw, tuple(notes)
+
+
+def _modern_study(table: Mapping, path, where: str, notes: list) -> dict:
+    """A check or study table with its override tables, sweep parameter and series renamed."""
+    t = dict(table)
+    for key in ("set", "against_set"):
+        if isinstance(t.get(key), Mapping):
+            t[key] = _modern(t[key], path, f"{where}.{key}", notes)
+    new = _rename(t["parameter"]) if isinstance(t.get("parameter"), str) else None
+    if new:
+        notes.append(_deprecated(path, f"{where}.parameter", t["parameter"], new))
+        t["parameter"] = new
+    if isinstance(t.get("series"), (list, tuple)):
+        t["series"] = [dict(s, set=_modern(s["set"], path, f"{where}.series.{k}.set", notes))
+                       if isinstance(s, Mapping) and isinstance(s.get("set"), Mapping) else s
+                       for k, s in enumerate(t["series"])]
+    return t
 
 
 def _noted(scene: "Scene", notes: tuple) -> "Scene":

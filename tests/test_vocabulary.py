@@ -136,3 +136,18 @@ def test_time_fields_are_declared_once():
             assert not decl.search(path.read_text()), f"{path}: {decl.search(path.read_text()).group(0)}"
     readme = (ROOT / "cases" / "README.md").read_text()
     assert "## Vocabulary" in readme and "`time.kernel` | `time.implementation`" in readme
+
+
+def test_renaming_leaves_the_callers_raw_and_deep_tables_alone(tmp_path):
+    """The loader copies only what it renames: the caller's raw is unchanged, and a table nested
+    thousands deep by dotted keys (which tomllib builds without recursion) is still the schema's
+    unknown-key error, not a RecursionError of the renaming."""
+    raw = {"time": {"kernel": "numpy"}, "expect": [{"set": {"time.kernel": "numba"}}]}
+    out, notes = sc.modern_raw(raw, "x.toml")
+    assert raw == {"time": {"kernel": "numpy"}, "expect": [{"set": {"time.kernel": "numba"}}]} and len(notes) == 2
+    assert out == {"time": {"implementation": "numpy"}, "expect": [{"set": {"time.implementation": "numba"}}]}
+    p = tmp_path / "deep.toml"
+    p.write_text('[case]\nmethod = "mass_spring"\ntitle = "t"\n[geometry]\n' + ".".join(["a"] * 5000) + " = 1\n")
+    with pytest.raises(SceneError) as e:
+        sc.load(p)
+    assert e.value.key == "geometry.a"
