@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .schema import SceneError
+from .schema import SceneError, steps_of  # noqa: F401 (steps_of: re-exported)
 
 
 @dataclass(frozen=True)
@@ -134,11 +134,6 @@ def check_resources(scene, res: Resources | None):
         raise SceneError(scene.path, skeys[0],
                          f"the run takes {res.steps:.3g} steps, above the step budget {steps:.3g} "
                          f"(PARTIVAL_STEP_BUDGET); driven by {', '.join(skeys)}")
-
-
-def steps_of(t_end: float, dt: float) -> float:
-    """round(t_end / dt) as a float: no integer is built for absurd inputs."""
-    return max(1.0, float(np.round(t_end / dt)))
 
 
 # --- studies: the work of many runs, estimated before the first starts ---------------------

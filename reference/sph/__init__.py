@@ -22,9 +22,9 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start
+from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start, time_fields
 from ..preflight import Limit, Resources, steps_of
-from ..schema import Field, SceneError, positive
+from ..schema import Field, SceneError, positive, sampled_steps, steps_covering
 from .geometry import build_layout, counts
 from .smoothing import KERNELS
 from .fast import FastPairs, fluid_bin_order, reorder_fluid
@@ -60,14 +60,10 @@ METHOD = fx.method(
             "seed": Field("int", 0, "random seed of the perturbation"),
         },
         "time": {
-            "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
-            "dt": Field("value", "auto", "time step, s, or 'auto' (the smallest pre-flight limit)", ("auto",), low=0.0),
-            "t_end": positive("end time, s"),
-            "samples": Field("int", 20, "number of sample intervals", low=0),
+            # dt auto: the smallest pre-flight limit; implementation numba: reference/sph/kernels.py
+            **time_fields("integrator", "dt", "t_end", "samples", integrator="semi_implicit_euler", dt="auto"),
             "max_mach": positive("divergence when max |v| exceeds max_mach * c0", 1.0),
-            "kernel": Field("str", "numba", "pair loops: numba (binned, compiled: reference/sph/kernels.py) "
-                            "or numpy (the readable statement of each term); equal to round-off",
-                            ("numba", "numpy")),
+            **time_fields("implementation"),
         },
     },
 )
@@ -224,7 +220,7 @@ def resolve_dt(scene) -> float:
 def preflight(scene) -> list[Limit]:
     """One refused Limit on time.dt per time-step criterion (CFL, force, viscous, and those the
     declared models own), named; a model's integrator requirement (terms.REQUIRES) and a
-    pair term without a compiled loop under time.kernel = numba are SceneErrors here, before
+    pair term without a compiled loop under time.implementation = numba are SceneErrors here, before
     anything is built."""
     for name, eff in scene.effects.items():
         need = _terms.REQUIRES.get((name, eff.model), {})
@@ -232,12 +228,12 @@ def preflight(scene) -> list[Limit]:
             raise SceneError(scene.path, "time.integrator", f"effects.{name} = {eff.model} needs "
                              f"time.integrator in {need['time.integrator']}", need["time.integrator"])
         spec = fx.TERMS[("sph", name)][eff.model]
-        if scene.time["kernel"] == "numba" and "pairs" in spec.needs and not _terms.COMPILED.get((name, eff.model)):
+        if scene.time["implementation"] == "numba" and "pairs" in spec.needs and not _terms.COMPILED.get((name, eff.model)):
             raise SceneError(scene.path, f"effects.{name}", f"model {eff.model!r} has no compiled pair "
-                             "loop; run it with time.kernel = \"numpy\" (the readable path)", ("numpy",))
+                             "loop; run it with time.implementation = \"numpy\" (the readable path)", ("numpy",))
     dt = resolve_dt(scene)
     # an auto dt is shrunk to fit the samples; a given one is kept (simulate)
-    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, max(1, math.ceil(scene.time["t_end"] / dt - 1e-9)))
+    fewer = [] if scene.time["dt"] == "auto" else samples_note(scene, steps_covering(scene.time["t_end"], dt))
     return [Limit("time.dt", dt, bound, f"{_reason(scene, k)}: bound {bound:.4g} s")
             for k, bound in limits(scene).items()] + fewer
 
@@ -255,7 +251,7 @@ def resources(scene) -> Resources:
     nf, nw = counts(dict(g, wall_layers=layers), scene.path)
     ratio = kernel.support * g["h_factor"]  # r_cut / dx
     pairs = (nf + nw) * math.pi * ratio ** 2 / 2
-    if tm["kernel"] == "numba":
+    if tm["implementation"] == "numba":
         pair_bytes = FastPairs.capacity_bytes(nf + nw, ratio)
     else:
         pair_bytes = 8.0 * (12 + 3 * 2.9 * 2) * pairs
@@ -273,7 +269,7 @@ def resources(scene) -> Resources:
 
 def build(scene):
     """The State with its terms built from the declared effects only, and accel(x, v): the
-    compiled pair loops (time.kernel = numba, reference/sph/fast.py) or the numpy terms."""
+    compiled pair loops (time.implementation = numba, reference/sph/fast.py) or the numpy terms."""
     S = State(scene)
     S.eos = S.eos_inverse = None
     terms = fx.build_terms(scene, S)
@@ -281,7 +277,7 @@ def build(scene):
     xw0, vw = S.layout.walls, S.layout.wall_v
     nf = S.nf
     clock = {"t": 0.0}
-    P = FastPairs(S, terms, scene.path) if scene.time["kernel"] == "numba" else None
+    P = FastPairs(S, terms, scene.path) if scene.time["implementation"] == "numba" else None
     S.fast = P  # the compiled pair list (tests read its rebuild count)
     part = lambda name: [t.parts[name] for t in terms if name in t.parts]  # noqa: E731
     split, returned, prepare = part("split"), part("returned"), part("prepare")
@@ -335,12 +331,10 @@ def simulate(scene) -> Trajectory:
     S, terms, x0, v0, accel = build(scene)
     tm = scene.time
     if tm["dt"] == "auto":  # shrink dt so that the samples fall exactly on t_end k / samples
-        per = max(1, math.ceil(tm["t_end"] / tm["samples"] / resolve_dt(scene)))
-        n_steps = per * tm["samples"]
-        dt = tm["t_end"] / n_steps
+        per, n_steps, dt = sampled_steps(tm["t_end"], tm["samples"], resolve_dt(scene))
     else:  # an explicit dt is used as given (stability scans): samples every `per` steps and last
         dt = resolve_dt(scene)
-        n_steps = max(1, math.ceil(tm["t_end"] / dt - 1e-9))
+        n_steps = steps_covering(tm["t_end"], dt)
         per = max(1, n_steps // tm["samples"])
     S.dt = dt
     back = slice(None)  # stored order -> the layout's order of the fluid, for the samples
