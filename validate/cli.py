@@ -88,6 +88,8 @@ def _parser() -> argparse.ArgumentParser:
     parallel(sp, cache_default=True)
     from .cost.command import add_parser as cost_parser
     cost_parser(sub)
+    from .mutants import add_parser as mutants_parser
+    mutants_parser(sub)
     return p
 
 
@@ -381,13 +383,19 @@ def cmd_cost(args) -> int:
     return run(args, _store(args), _emit)
 
 
+def cmd_mutants(args) -> int:
+    from .mutants import command
+
+    return command(args, _emit)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
                 "workprecision": cmd_workprecision, "stability": cmd_stability,
                 "bench": cmd_bench, "effects": cmd_effects, "report": cmd_report,
-                "engines": cmd_engines, "cost": cmd_cost}[args.command](args)
+                "engines": cmd_engines, "cost": cmd_cost, "mutants": cmd_mutants}[args.command](args)
     except SceneError as e:
         print(f"partival: {e}", file=sys.stderr)
         return 2

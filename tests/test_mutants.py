@@ -1,0 +1,111 @@
+"""The mutant catalogue cannot rot silently: every original snippet occurs exactly once in its
+file, the mutant still parses, and applying it (to a copy) changes exactly that snippet.
+The harness itself (`partival mutants`) runs on demand, not here; a tiny stand-in case
+checks its verdicts (killed, survived, timeout) without running the suite."""
+from __future__ import annotations
+
+import ast
+import difflib
+import json
+import shutil
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from reference.schema import SceneError
+from validate import mutants as M
+from validate.cases import ROOT
+
+CATALOGUE = M.load()
+
+
+def test_catalogue_covers_every_method():
+    per = Counter(m.method for m in CATALOGUE)
+    assert set(per) == set(M.METHODS)
+    assert min(per.values()) >= 8, per
+
+
+@pytest.mark.parametrize("m", CATALOGUE, ids=[m.id for m in CATALOGUE])
+def test_mutant_applies_once_and_changes_only_its_snippet(m, tmp_path):
+    src = ROOT / m.file
+    assert m.file.startswith("reference/"), "mutants live in the engines"
+    text = src.read_text()
+    assert text.count(m.original) == 1, f"{m.id}: the original occurs {text.count(m.original)} times in {m.file}"
+    assert m.original != m.replacement
+    copy = tmp_path / m.file
+    copy.parent.mkdir(parents=True)
+    shutil.copy2(src, copy)
+    m.apply(tmp_path)
+    after = copy.read_text()
+    ast.parse(after)  # a plausible bug, not a syntax error
+    changed = [d for d in difflib.ndiff(text.splitlines(), after.splitlines()) if d[:1] in "+-"]
+    assert [d[0] for d in changed] == ["-", "+"], f"{m.id} must change exactly one line: {changed}"
+    assert text.replace(m.original, m.replacement) == after
+    assert src.read_text() == text  # the working tree is untouched
+
+
+def test_a_malformed_catalogue_is_named(tmp_path):
+    bad = tmp_path / "c.toml"
+    bad.write_text('[[mutant]]\nid = "x"\nmethod = "nope"\nfile = "f"\noriginal = "a"\nreplacement = "b"\n'
+                   'description = "d"\n')
+    with pytest.raises(SceneError, match=r"mutant\[0\]\.method"):
+        M.load(bad)
+    bad.write_text('[[mutant]]\nid = "x"\nmethod = "md"\n')
+    with pytest.raises(SceneError, match=r"mutant\[0\]\.file"):
+        M.load(bad)
+
+
+def test_a_mutant_whose_snippet_is_gone_is_refused(tmp_path):
+    m = CATALOGUE[0]
+    (tmp_path / m.file).parent.mkdir(parents=True)
+    (tmp_path / m.file).write_text("nothing here\n")
+    with pytest.raises(SceneError, match="occurs 0 times"):
+        m.apply(tmp_path)
+
+
+def _fake_tree(root: Path, body: str):
+    """A tree whose `python -m validate run ...` is a stand-in printing `body`'s rows."""
+    (root / "validate").mkdir(parents=True)
+    (root / "validate" / "__init__.py").write_text("")
+    (root / "validate" / "__main__.py").write_text(body)
+
+
+@pytest.mark.parametrize("body, status, case", [
+    ("import json\nprint(json.dumps(dict(case='a.x', engine='reference', status='pass')))\n", "pass", None),
+    ("import json\nprint(json.dumps(dict(case='a.x', engine='reference', status='pass')))\n"
+     "print(json.dumps(dict(case='a.y', engine='reference', status='fail', checks=[dict(quantity='q', passed=False, "
+     "observed=1, expected=2)])))\nimport time\ntime.sleep(60)\n", "killed", "a.y"),
+    ("import time\ntime.sleep(60)\n", "timeout", None),
+    ("import json\nprint(json.dumps(dict(case='a.x', engine='reference', status='n/a')))\n", "killed", "a.x"),
+    ("raise SystemExit(3)\n", "killed", None),
+])
+def test_run_cases_verdicts(tmp_path, body, status, case):
+    _fake_tree(tmp_path, body)
+    r = M.run_cases(tmp_path, ["a.x"], tmp_path / "store", timeout=5, baseline={"a.x [reference]": "pass"})
+    assert r["status"] == status, r
+    assert r["case"] == case
+    assert r["wall_s"] < 30  # a killing row stops the run; a hang is cut at the limit
+
+
+def test_saved_result_merges_per_method(tmp_path):
+    out = tmp_path / "mutants.json"
+    e = dict(method="md", cases=["md.x"], baseline=dict(status="pass", wall_s=1.0, case=None, reason=None),
+             mutants=[dict(id="md.a", killed=True, status="killed"), dict(id="md.b", killed=False, status="pass")],
+             killed=1, total=2, wall_s=3.0)
+    M.save([e], out)
+    M.save([dict(e, method="dem")], out)
+    data = json.loads(out.read_text())
+    assert set(data["methods"]) == {"md", "dem"}
+    rows = M.table(data)
+    assert [r["method"] for r in rows] == ["md", "dem"]
+    assert rows[0]["percent"] == 50.0 and rows[0]["survivors"] == ["md.b"]
+
+
+def test_cli_refuses_an_unknown_method():
+    p = subprocess.run([sys.executable, "-m", "validate", "mutants", "--method", "nope"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert "--method" in p.stderr and "mass_spring" in p.stderr and "Traceback" not in p.stderr
