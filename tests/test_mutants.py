@@ -109,3 +109,27 @@ def test_cli_refuses_an_unknown_method():
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert "--method" in p.stderr and "mass_spring" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_rerun_of_some_mutants_updates_them_in_the_saved_score(tmp_path):
+    out = tmp_path / "mutants.json"
+    ids = [m.id for m in CATALOGUE if m.method == "automata"]
+    base = dict(status="pass", wall_s=1.0, case=None, reason=None)
+    M.save([dict(method="automata", cases=[], baseline=base, wall_s=5.0, killed=0, total=len(ids),
+                 mutants=[dict(id=i, killed=False, status="pass") for i in ids])], out)
+    e = dict(method="automata", cases=["automata.x"], baseline=base, wall_s=2.0,
+             mutants=[dict(id=ids[1], killed=True, status="killed")])
+    merged = M._merged(out, e)
+    assert [m["id"] for m in merged["mutants"]] == ids
+    assert merged["killed"] == 1 and merged["total"] == len(ids) and merged["rerun"] == [ids[1]]
+    assert M._merged(out, dict(e, baseline=dict(base, status="killed"))) is None
+    assert M._merged(tmp_path / "none.json", e) is None
+
+
+def test_a_check_against_the_same_engine_applies_only_with_an_against_set():
+    from validate import cases
+    from validate.runner import groups_of
+    scene = cases.load("automata.rules", quick=True)
+    labels = [e["label"] for specs in groups_of(scene, "reference").values() for e in specs]
+    assert any("look-up-table engine" in x for x in labels)  # against itself, another implementation
+    assert not any(x.startswith("HighLife B36/S23 that differ") for x in labels)  # Golly's check

@@ -123,8 +123,10 @@ def groups_of(scene, engine: str) -> dict[str, list]:
     """The checks that apply to the engine, grouped by their override set (canonical JSON)."""
     groups: dict[str, list] = {}
     for e in scene.expect:
-        # a check comparing an engine with itself says nothing: it applies to the others
-        if (e["engines"] is None or engine in e["engines"]) and engine not in compared_with(e):
+        # a check comparing an engine with itself says nothing: it applies to the others,
+        # unless against_set runs the partner differently (e.g. another implementation)
+        if (e["engines"] is None or engine in e["engines"]) and (engine not in compared_with(e)
+                                                                or (e.get("against") == engine and e["against_set"])):
             groups.setdefault(json.dumps(thaw(e["set"]), sort_keys=True), []).append(e)
     return groups
 

@@ -269,13 +269,60 @@ def command(args, emit) -> int:
         methods = [x for x in methods if any(m.method == x for m in mutants)]
     signal.signal(signal.SIGTERM, _terminate)  # a stopped harness stops its run (the finally above)
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if args.json else (lambda s: print(s, flush=True))
-    entries = []
+    entries, ok = [], True
+    out = Path(args.out) if args.out else RESULT
     for method in methods:
         e = run_method(method, [m for m in mutants if m.method == method], log=log)
+        ok = ok and e["baseline"]["status"] == "pass"
+        if args.mutant:  # a rerun of some mutants updates them in the method's saved score
+            e = _merged(out, e)
+            if e is None:
+                log(f"{method}: nothing saved (no full run of the method in {out}, or its baseline failed)")
+                continue
+        save([e], out)
         entries.append(e)
-        if not args.mutant:  # a partial list is not the method's score
-            save([e], Path(args.out) if args.out else RESULT)
         pct = "n/a" if not e["total"] or e["killed"] is None else f"{100 * e['killed'] / e['total']:.0f} %"
         emit([e], args.json, lambda r: f"{r['method']}: {r['killed']}/{r['total']} killed ({pct}), "
                                        f"{r['wall_s']:.0f} s")
-    return 0 if all(e["baseline"]["status"] == "pass" for e in entries) else 1
+    return 0 if ok else 1
+
+
+def _merged(path: Path, e: dict) -> dict | None:
+    """The method's saved entry with the mutants of `e` replaced by their new results (the
+    catalogue's order); None (nothing saved) when no full run of the method is saved or the
+    new baseline failed. A mutant killed before stays killed: a check added since can only
+    kill more, and the new baseline, which must pass, includes it."""
+    try:
+        old = json.loads(Path(path).read_text())["methods"][e["method"]]
+    except (OSError, KeyError, json.JSONDecodeError):
+        return None
+    if e["baseline"]["status"] != "pass":
+        return None
+    new = {m["id"]: m for m in e["mutants"]}
+    ids = [m.id for m in load() if m.method == e["method"]]
+    have = {m["id"]: m for m in old["mutants"]}
+    mutants = [new.get(i) or have[i] for i in ids if i in new or i in have]
+    return dict(old, baseline=e["baseline"], mutants=mutants, killed=sum(m["killed"] for m in mutants),
+                total=len(ids), rerun=sorted(new), rerun_wall_s=e["wall_s"],
+                wall_s=old.get("wall_s"), cases=e["cases"])
+
+
+def html_section(path: Path = RESULT) -> str:
+    """The report's section: the last saved table (or that the harness has not been run)."""
+    import html
+    head = ("<h2>Mutation score</h2><p class='note'>Hand-written one-line bugs in the reference engines "
+            f"({html.escape(str(CATALOGUE.relative_to(ROOT)))}), each run against the short mode of its "
+            "method's cases (`partival mutants`, on demand; docs/mutants.md explains every survivor). "
+            "A mutant is killed when a check fails, the run diverges or errors, or is refused.</p>")
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError):
+        return head + f"<p>The mutation harness has not been run (no {html.escape(str(path))}).</p>"
+    rows = ["<tr><th>method</th><th>killed</th><th>score</th><th>survivors</th><th>timeouts (killed)</th>"
+            "<th>harness time</th><th>run</th></tr>"]
+    for r in table(data):
+        score = "baseline failed" if r["percent"] is None else f"{r['percent']:.0f} %"
+        rows.append(f"<tr><td>{r['method']}</td><td>{r['killed']}/{r['total']}</td><td>{score}</td>"
+                    f"<td>{html.escape(', '.join(r['survivors']))}</td><td>{html.escape(', '.join(r['timeouts']))}</td>"
+                    f"<td>{r['wall_s'] or 0:.0f} s</td><td class='note'>{html.escape(str(r['finished']))}</td></tr>")
+    return head + f"<div class='wide'><table>{''.join(rows)}</table></div>"

@@ -111,6 +111,21 @@ def pressure_error_bar(traj, scene) -> float:
     return block_mean(traj.fields["pressure"][window(traj, scene)])[1]
 
 
+@observable("tail_pressure_error", method=M, needs={"effects.tail": PRESENT, **PAIR})
+def tail_pressure_error(traj, scene) -> float:
+    """max |P - (2 K + W)/(3 V) - P_LRC| / |P_LRC| over the samples: the long-range pressure the
+    engine added against P_LRC restated by quadrature (validate.analytic.md.tail_pressure; Allen
+    & Tildesley), from the fields pressure, kinetic, virial and box. A round-off identity."""
+    f = traj.fields
+    if not {"pressure", "kinetic", "virial", "box"} <= set(f):
+        raise Unmeasurable("the trajectory has no pressure, kinetic, virial and box fields")
+    volume = float(np.prod(f["box"]))
+    pair = scene.effects["pair"].params
+    p_lrc = ref.tail_pressure(_atoms(traj) / volume, pair["epsilon"], pair["sigma"], pair["cutoff"])
+    added = f["pressure"] - (2.0 * f["kinetic"] + f["virial"]) / (3.0 * volume)
+    return float(np.max(np.abs(added - p_lrc)) / abs(p_lrc))
+
+
 def _nist_z(mean, err, ref_value, ref_err) -> float:
     return abs(mean - ref_value) / np.hypot(err, ref_err)
 

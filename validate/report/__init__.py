@@ -544,6 +544,7 @@ def _cost_problems():
 def _index(out, ids, rows, scenes, store, run_id, env, quick, with_cost=False):
     from reference import effects as fx
     from . import summary
+    from .. import mutants
     # an engine column that holds only n/a (a peer not installed) says nothing: the case pages give the reason
     engines = sorted({r["engine"] for r in rows if r["kind"] == "run" and r.get("engine") and r["status"] != "n/a"})
     head = "<tr><th>case</th><th>method</th>" + "".join(f"<th>{e}</th>" for e in engines) + \
@@ -589,5 +590,5 @@ def _index(out, ids, rows, scenes, store, run_id, env, quick, with_cost=False):
             f"<p class='note'>{html.escape(timing_note(env))} "
             f"Each row says whether it was run now or reused from the results store (its content "
             f"key: the scene, the engine and its version, the code it executes; --force runs all again).</p>"
-            f"<div class='wide'><table>{''.join(lines)}</table></div>")
+            f"<div class='wide'><table>{''.join(lines)}</table></div>" + mutants.html_section())
     atomic_write(out / "index.html", _page("partival validation report", body, env, quick))
