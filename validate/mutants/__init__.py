@@ -5,10 +5,11 @@ which occurs once in that file, its replacement, what it breaks). For each metho
 copies reference/, validate/, cases/ and pyproject.toml to a temporary folder (the working tree
 is never touched), runs the short mode of every case of the method there (`partival run
 <cases> --quick --json --cache`, each case's declared engines) as the baseline, which must
-pass, then, one mutant at a time on a fresh copy of that warmed tree, the same command. A
-mutant is killed when a row fails or errors (a check fails, the run diverges or is refused),
-when a row that passed in the baseline is n/a, or when the run passes its time limit (a hang
-counts as killed and is marked "timeout"). The command stops at the first killing row.
+pass, then, one mutant at a time on a fresh copy of that warmed tree, the same command with
+the cases in the order of their baseline time, quickest first. A mutant is killed when a row
+fails or errors (a check fails, the run diverges or is refused), when a row that passed in the
+baseline is n/a, or when the run passes its time limit, twice the baseline's and at least 120 s
+(a hang counts as killed and is marked "timeout"). The command stops at the first killing row.
 
 The results store of the copy answers the units the mutant cannot change (a peer engine whose
 code does not include the mutated file) from the baseline: validate.cache keys every unit by
@@ -114,7 +115,7 @@ def run_cases(root: Path, cases: list[str], store: Path, timeout: float, baselin
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)
-    out = dict(status="pass", case=None, engine=None, reason=None, rows={})
+    out = dict(status="pass", case=None, engine=None, reason=None, rows={}, case_s={})
     timer = _Timer(proc, timeout)
     try:
         for line in proc.stdout:
@@ -124,6 +125,7 @@ def run_cases(root: Path, cases: list[str], store: Path, timeout: float, baselin
                 continue
             key = f"{r.get('case')} [{r.get('engine')}]"
             out["rows"][key] = r.get("status")
+            out["case_s"][r.get("case")] = out["case_s"].get(r.get("case"), 0.0) + float(r.get("wall_s") or 0.0)
             was = "n/a" if baseline is None else baseline.get(key, "n/a")
             if r.get("status") not in PASSING or (r.get("status") == "n/a" and was == "pass"):
                 out.update(status="killed", case=r.get("case"), engine=r.get("engine"), reason=_reason(r))
@@ -178,7 +180,7 @@ def _reason(r) -> str:
     return f"{r.get('status')}: {str(r.get('error'))[:300]}"
 
 
-def run_method(method: str, mutants: list[Mutant], timeout_factor: float = 3.0, min_timeout: float = 120.0,
+def run_method(method: str, mutants: list[Mutant], timeout_factor: float = 2.0, min_timeout: float = 120.0,
                log=print) -> dict:
     """The baseline and every mutant of `method`; the method's entry of reports/mutants.json."""
     cases = cases_of(method)
@@ -195,7 +197,9 @@ def run_method(method: str, mutants: list[Mutant], timeout_factor: float = 3.0, 
         if b["status"] != "pass":
             entry.update(killed=None, total=len(mutants), wall_s=round(time.perf_counter() - t0, 1))
             return entry
-        # the order of the baseline's rows; a killing row is usually among the first
+        # the quickest cases first: most mutants die in the first case that runs them
+        cases = sorted(cases, key=lambda c: b["case_s"].get(c, 0.0))
+        entry["order"] = cases
         limit = max(min_timeout, timeout_factor * b["wall_s"])
         for m in mutants:
             mdir = tmp / "mutant"

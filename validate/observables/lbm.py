@@ -8,7 +8,7 @@ from ..analytic import SOLUTIONS
 from ..analytic.lbm import ghia, lattice
 from reference.schema import SceneError
 from ..needs import PRESENT
-from . import observable
+from . import Unmeasurable, observable
 
 PROFILE = {"analytic.solution": ("poiseuille", "couette")}
 PRESSURE_CHANNEL = {"effects.pressure": PRESENT, "analytic.solution": ("poiseuille_pressure",)}
@@ -205,3 +205,14 @@ def flux_error(traj, scene) -> float:
     ref = SOLUTIONS.get_fn(scene.analytic["solution"])(s)
     q_ref = 0.5 * (lat.pressure[0] + lat.pressure[1]) * ref.sum()
     return float(abs(_fluxes(traj)[1] / q_ref - 1))
+
+
+@observable("population_difference", method="lbm", pair=True)
+def population_difference(traj, other, scene) -> float:
+    """max |f - f_other| / max |f| over the final populations (9, nx, ny) of two runs of the
+    same scene after the same number of steps: the fused kernel and the numpy specification
+    agree to round-off when they run the same arithmetic."""
+    f, g = traj.fields.get("f"), other.fields.get("f")
+    if f is None or g is None or np.shape(f) != np.shape(g) or traj.meta.get("steps") != other.meta.get("steps"):
+        raise Unmeasurable("the two runs hold no final populations of the same shape after the same steps")
+    return float(np.abs(np.asarray(f) - np.asarray(g)).max() / np.abs(f).max())
