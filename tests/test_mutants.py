@@ -133,3 +133,13 @@ def test_a_check_against_the_same_engine_applies_only_with_an_against_set():
     labels = [e["label"] for specs in groups_of(scene, "reference").values() for e in specs]
     assert any("look-up-table engine" in x for x in labels)  # against itself, another implementation
     assert not any(x.startswith("HighLife B36/S23 that differ") for x in labels)  # Golly's check
+
+
+def test_the_report_section_shows_the_last_saved_table(tmp_path):
+    out = tmp_path / "mutants.json"
+    assert "has not been run" in M.html_section(out)
+    base = dict(status="pass", wall_s=1.0, case=None, reason=None)
+    M.save([dict(method="lbm", cases=[], baseline=base, wall_s=9.0, killed=1, total=2,
+                 mutants=[dict(id="lbm.a", killed=True, status="timeout"), dict(id="lbm.b", killed=False, status="pass")])], out)
+    page = M.html_section(out)
+    assert "<td>lbm</td><td>1/2</td><td>50 %</td><td>lbm.b</td><td>lbm.a</td>" in page
