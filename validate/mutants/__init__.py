@@ -307,7 +307,8 @@ def _merged(path: Path, e: dict) -> dict | None:
     have = {m["id"]: m for m in old["mutants"]}
     mutants = [new.get(i) or have[i] for i in ids if i in new or i in have]
     return dict(old, baseline=e["baseline"], mutants=mutants, killed=sum(m["killed"] for m in mutants),
-                total=len(ids), rerun=sorted(new), rerun_wall_s=e["wall_s"],
+                total=len(ids), rerun=sorted(set(old.get("rerun", [])) | set(new)),
+                rerun_wall_s=round(old.get("rerun_wall_s", 0.0) + e["wall_s"], 1),
                 wall_s=old.get("wall_s"), cases=e["cases"])
 
 
