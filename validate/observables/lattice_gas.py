@@ -348,3 +348,20 @@ def couette_viscosity_error(traj, scene) -> float:
 def centreline_velocity(traj, scene) -> float:
     """Largest coarse-grained row velocity, lattice units (the Mach-number check)."""
     return float(np.abs(profile(traj, scene)["u"]).max())
+
+
+@observable("forcing_acceleration", method="lattice_gas")
+def forcing_acceleration(traj, scene) -> float:
+    """Mean over the fluid rows of the measured collision-phase x-force per unit mass (lattice
+    units): positive when the bulk forcing pushes toward +x, as the force table's 3 -> 0 flips
+    do (Frisch et al. 1987 Sec. 8). The viscosity fits use the measured force, so a force of
+    the wrong sign gives the mirrored flow and the same viscosity; this says which way it pushed."""
+    return float(np.mean(profile(traj, scene)["acc"]))
+
+
+@observable("wall_momentum_input", method="lattice_gas")
+def wall_momentum_input(traj, scene) -> float:
+    """x-momentum the moving top wall puts into the fluid per step and unit length: positive
+    for a wall dragging toward +x (its drive moves 2 -> 1 and 4 -> 5). The Couette viscosity is
+    a ratio of the wall's stress and the shear rate, the same for the mirrored flow."""
+    return float(profile(traj, scene)["wall_top"])
