@@ -104,11 +104,14 @@ def test_saved_result_merges_per_method(tmp_path):
     assert rows[0]["percent"] == 50.0 and rows[0]["survivors"] == ["md.b"]
 
 
-def test_cli_refuses_an_unknown_method():
-    p = subprocess.run([sys.executable, "-m", "validate", "mutants", "--method", "nope"], cwd=ROOT,
+@pytest.mark.parametrize("flag, valid", [("--method", "mass_spring"), ("--mutant", "ms.vv_half_kick")])
+def test_cli_refuses_an_unknown_name(flag, valid, tmp_path):
+    out = tmp_path / "m.json"
+    p = subprocess.run([sys.executable, "-m", "validate", "mutants", flag, "nope", "--out", str(out)], cwd=ROOT,
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
-    assert "--method" in p.stderr and "mass_spring" in p.stderr and "Traceback" not in p.stderr
+    assert flag in p.stderr and valid in p.stderr and "Traceback" not in p.stderr
+    assert not out.exists()  # refused before anything ran
 
 
 def test_a_rerun_of_some_mutants_updates_them_in_the_saved_score(tmp_path):
