@@ -228,13 +228,14 @@ def preflight(scene) -> list[Limit]:
 
 def resources(scene) -> Resources:
     """Samples of x and v (S, N, 1) and the energy, the chain's arrays and the integrator's
-    temporaries (about 48 float64 a mass: measured 42 on a 2e5-mass chain)."""
+    temporaries (64 float64 a mass: the peak RSS rise of a 2e5-mass chain's run measured 43 a
+    mass beyond its samples alone and 57 while the test suite loaded the machine)."""
     n, tm = scene.geometry["n"], scene.time
     steps = steps_of(tm["t_end"], tm["dt"])
     check_sampling(scene, steps)
     samples = n_samples(int(min(steps, 2**62)), tm["sample_every"])
     keys = ("time.dt", "time.t_end", "time.sample_every")
-    return Resources(8.0 * (2 * samples * n + samples + 48 * n), steps,
+    return Resources(8.0 * (2 * samples * n + samples + 64 * n), steps,
                      ("geometry.n",) + keys if n > samples else keys + ("geometry.n",),
                      f"{samples:.3g} samples of {n} masses", step_keys=("time.dt", "time.t_end"))
 

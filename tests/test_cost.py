@@ -190,7 +190,12 @@ def test_partival_cost_end_to_end(tmp_path, capsys, monkeypatch):
     assert CONTRACT <= set(by["lbm.bgk"])
     # BGK at H = 4: slip (16 * 0.09 - 3)/(3 * 16) = 3.3 % > 1 %; at H = 8 0.8 %: reached, measured
     assert by["lbm.bgk"]["reached"] and by["lbm.bgk"]["value"] == 0.125 and not by["lbm.bgk"]["extrapolated"]
-    assert by["lbm.trt"]["value"] == 0.25 and by["lbm.trt"]["error"] < 1e-5   # TRT: exact walls
+    # TRT: exact walls, so both meshes reach the tolerance and the cheaper measured one answers
+    # (0.4 and 1.4 ms runs: under load their measured order can flip, so the test reads it)
+    trt = by["lbm.trt"]
+    hits = [p for p in trt["points"] if p["error"] <= 1e-2]
+    assert sorted(p["value"] for p in hits) == [0.125, 0.25] and max(p["error"] for p in hits) < 1e-5, trt
+    assert trt["value"] == min(hits, key=lambda p: p["wall_s"])["value"] and trt["error"] < 1e-5
     assert by["lbm.trt"]["rank"] == 1 or by["lbm.trt"]["wall_s"] >= by["lbm.bgk"]["wall_s"]
     assert all(p["memory_kind"] == "traced" and p["memory_bytes"] > 0 for p in by["lbm.bgk"]["points"])
     files = sorted(tmp_path.glob("*.jsonl"))
