@@ -27,7 +27,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from . import effects as fx
-from .schema import Field, SceneError, check_table
+from .schema import Field, SceneError, check_table, distinct
 
 CASE = {
     "method": Field("str", doc="the method (registry name)"),
@@ -285,12 +285,15 @@ def check_overrides(scene: Scene):
                 raise SceneError(scene.path, f"{where}.{e.key}" if e.key else where, e.message, e.choices) from None
             raise SceneError(scene.path, where, f"{what}: {e.key}: {e.message}", e.choices) from None
 
-    def study(table, where, sweeps=()):
+    def study(table, where, sweeps=(), parameter=None):
         base = apply(scene, table.get("set", {}), f"{where}.set")
         if table.get("against_set") and not table.get("against"):
             raise SceneError(scene.path, f"{where}.against_set", "overrides for the run of `against`, but the "
                              "table names no `against` engine: nothing would read them")
         apply(base, table.get("against_set", {}), f"{where}.against_set")
+        if parameter and not _has_value(base, table["parameter"]):  # before its values are blamed
+            raise SceneError(scene.path, parameter, f"{table['parameter']!r} names no value of "
+                             "the scene (a dotted key such as time.dt)")
         for key, values in sweeps:
             for j, v in enumerate(values):
                 apply(base, {table["parameter"]: v}, f"{key}[{j}]", f"{table['parameter']} = {v!r}")
@@ -299,19 +302,16 @@ def check_overrides(scene: Scene):
     for i, e in enumerate(scene.expect):
         study(e, f"expect.{i}")
     for i, c in enumerate(scene.convergence):
-        study(c, f"convergence.{i}", [(f"convergence.{i}.values", c["values"])])
+        study(c, f"convergence.{i}", [(f"convergence.{i}.values", c["values"])], f"convergence.{i}.parameter")
     wp = scene.workprecision
     if wp:
-        study(wp, "workprecision", [("workprecision.values", wp["values"])])
+        study(wp, "workprecision", [("workprecision.values", wp["values"])], "workprecision.parameter")
         for k, series in enumerate(wp["series"]):
             study(dict(series, parameter=wp["parameter"]), f"workprecision.series.{k}",
-                  [("workprecision.values", wp["values"])])
+                  [("workprecision.values", wp["values"])], "workprecision.parameter")
     for i, st in enumerate(scene.stability):  # a 'preflight' or analytic theory is known when it runs
         ends = [] if isinstance(st["theory"], str) else [b * st["theory"] for b in st["bracket"]]
-        base = study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)])
-        if not _has_value(base, st["parameter"]):
-            raise SceneError(scene.path, f"stability.{i}.parameter", f"{st['parameter']!r} names no value of "
-                             "the scene (a dotted key such as time.dt)")
+        study(st, f"stability.{i}", [(f"stability.{i}.bracket", ends)], f"stability.{i}.parameter")
 
 
 def _has_value(scene: Scene, dotted: str) -> bool:
@@ -355,7 +355,15 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
             raise SceneError(path, "workprecision.series", "needs at least one series ({label, set})")
         wp["series"] = [check_table(s, SERIES, path, f"workprecision.series.{i}")
                         for i, s in enumerate(wp["series"])]
+        distinct(wp["values"], path, "workprecision.values")  # a repeat times one point twice
     stab = tuple(_stability(s, path, i) for i, s in enumerate(_tables(raw, "stability", path)))
+    # the store tells studies apart by name (the report's change column): one name, one study
+    for table, studies, fallback in (("convergence", conv, "quantity"), ("stability", stab, "parameter")):
+        names = [s["name"] or s[fallback] for s in studies]
+        for i, n in enumerate(names):
+            if n in names[:i]:
+                raise SceneError(path, f"{table}.{i}.name", f"study {n!r} is named twice (the results store "
+                                 f"tells studies apart by name; the default name is the {fallback})")
     quick = raw.get("quick", {})
     if not isinstance(quick, dict):
         raise SceneError(path, "quick", "expected a table of dotted overrides")
@@ -421,6 +429,7 @@ def _convergence(raw, path, i) -> dict:
     if len(set(c["values"])) < 2:
         raise SceneError(path, f"convergence.{i}.values", "an observed order needs at least two "
                          f"distinct values of {c['parameter']} (got {c['values']})")
+    distinct(c["values"], path, f"convergence.{i}.values")  # a repeated level has no pairwise order
     return c
 
 

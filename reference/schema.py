@@ -121,7 +121,10 @@ def _coerce(field: Field, value, path, key):
             raise bad
         one = Field(item, low=field.low, high=field.high, low_inclusive=field.low_inclusive,
                     high_inclusive=field.high_inclusive, choices=field.choices)
-        return [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
+        out = [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
+        if kind == "strs":  # names (engines, figures, sides): a repeat runs or draws one thing twice
+            distinct(out, path, key)
+        return out
     elif kind == "table":
         if not isinstance(value, dict):
             raise bad
@@ -153,6 +156,15 @@ def _coerce(field: Field, value, path, key):
         if field.high is not None and (value > field.high or (value == field.high and not field.high_inclusive)):
             raise bad
     return value
+
+
+def distinct(values, path, key):
+    """SceneError naming `key[i]` of the first item that repeats an earlier one."""
+    seen = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise SceneError(path, f"{key}[{i}]", f"{v!r} is given twice (each item once)")
+        seen.add(v)
 
 
 def _finite_numbers(value, path, key):

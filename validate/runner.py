@@ -213,6 +213,8 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
             return row
         if not groups:  # a case without checks still runs: its metrics are the result
             groups[json.dumps({})] = []
+            row["notes"].append("the case declares no checks ([[expect]]): the run's metrics are its "
+                                "result, nothing was compared")
         scenes = [scene.override(json.loads(k)) for k in groups]
         vet_all(scenes, unsafe)
         tasks = [Task(run_group, (s, engine, [thaw(e) for e in specs], unsafe),

@@ -1,0 +1,56 @@
+"""Hostile input, round three (issue 32's last requirement: a fresh round of hostile tries finds
+no new traceback, silent pass or lost row). Each row is a finding of that round: the real command
+line in a child process (tests/test_hostile_schema.py's `cli`: memory cap, own process group,
+nothing left behind), asserting the exit code, the key named, a word of the message, no
+traceback, and that the store still holds the row it held before."""
+import json
+
+import pytest
+
+from test_hostile_schema import ROOT, _kept, cli, store  # noqa: F401 (store is a fixture)
+
+# (arguments, exit code, the key the message must name, a word it must contain)
+ROWS = [
+    # a repeated name in a list of names ran (or drew) the same thing twice
+    (["run", "mass_spring.harmonic", "--quick", "--set", 'case.engines=["reference", "reference"]'], 2,
+     "case.engines[1]", "twice"),
+    (["run", "mass_spring.harmonic", "--quick", "--set", 'expect.0.engines=["reference", "reference"]'], 2,
+     "expect.0.engines[1]", "twice"),
+    (["run", "mpm.bar", "--quick", "--set", 'effects.walls.sides=["left", "left"]'], 2,
+     "effects.walls.sides[1]", "twice"),
+    # a repeated sweep value timed one point twice / had no pairwise order
+    (["workprecision", "mass_spring.harmonic", "--quick", "--set", "workprecision.values=[0.05, 0.05]"], 2,
+     "workprecision.values[1]", "twice"),
+    (["converge", "mass_spring.harmonic", "--set", "convergence.0.values=[0.02, 0.02, 0.01]"], 2,
+     "convergence.0.values[1]", "twice"),
+    # two studies of one name: the store (and the report's change column) could not tell them apart
+    (["converge", "mass_spring.harmonic", "--set", 'convergence.1.name="explicit Euler"'], 2,
+     "convergence.1.name", "named twice"),
+    (["converge", "mass_spring.harmonic", "--set", 'convergence.0.name=""', "--set", 'convergence.1.name=""'], 2,
+     "convergence.1.name", "quantity"),
+    (["stability", "mass_spring.chain", "--set", 'stability.2.name="velocity Verlet"'], 2,
+     "stability.2.name", "named twice"),
+    # an unknown swept parameter was blamed on the first value
+    (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
+     "convergence.0.parameter", "names no value"),
+    (["workprecision", "mass_spring.harmonic", "--set", "workprecision.parameter='time.bogus'"], 2,
+     "workprecision.parameter", "names no value"),
+]
+
+
+@pytest.mark.parametrize("args,code,key,word", ROWS, ids=[" ".join(a[:2] + [a[-1][:60]]) for a, *_ in ROWS])
+def test_refused_naming_the_key(args, code, key, word, store):  # noqa: F811
+    r = cli(*args, store=store, timeout=120)
+    out = r.stdout + r.stderr
+    assert r.returncode == code, (r.returncode, out[-2000:])
+    assert "Traceback" not in out, out[-2000:]
+    assert key in out and word in out, out[-2000:]
+    assert _kept(store), "a refused command lost a row of the store"
+
+
+def test_a_case_without_checks_says_so(store):  # noqa: F811
+    """expect = [] passed silently with no check: the row says nothing was compared."""
+    r = cli("run", "mass_spring.harmonic", "--quick", "--json", "--set", "expect=[]", store=store)
+    rows = [json.loads(line) for line in r.stdout.splitlines()]
+    assert r.returncode == 0 and len(rows) == 1 and rows[0]["checks"] == [], (r.stdout, r.stderr)
+    assert any("no checks" in n for n in rows[0]["notes"]), rows[0]["notes"]
