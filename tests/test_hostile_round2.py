@@ -30,6 +30,14 @@ ROWS = [
      "convergence.1.name", "quantity"),
     (["stability", "mass_spring.chain", "--set", 'stability.2.name="velocity Verlet"'], 2,
      "stability.2.name", "named twice"),
+    # an impact observable on a scene that is no binary impact: a KeyError traceback in the row
+    (["run", "dem.hooke_pair", "--quick", "--set", "geometry.particles=[{x=[0,0,0],v=[1,0,0]}]"], 2,
+     "geometry.particles", "one binary impact"),
+    (["run", "dem.hooke_pair", "--quick", "--set",
+      "geometry.particles=[{x=[0,0,0]},{x=[0.03,0,0]},{x=[0.06,0,0]}]"], 2, "geometry.particles", "3 spheres"),
+    # a horizon within the lattice spacing holds no bond: ran and blamed the run's length
+    (["run", "peridynamics.wave", "--quick", "--set", "geometry.horizon_ratio=0.5"], 2,
+     "geometry.horizon_ratio", "> 1"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -1,7 +1,8 @@
 """What an observable or an analytic reference needs of a scene, checked when the case loads.
 
 A judge declares `needs={dotted key: allowed}` at registration: allowed is a tuple of values,
-or PRESENT (an effect table, or a key that is not null). `validate.cases.check_names` refuses
+PRESENT (an effect table, or a key that is not null), or a function of the scene that returns
+what is missing (a sentence) or None, for a need no single value states. `validate.cases.check_names` refuses
 a case whose judges' needs its scene does not meet (SceneError naming the key and the judge)
 before anything runs; the judge itself may assume them.
 """
@@ -32,7 +33,11 @@ def check_needs(scene, needs: dict | None, judge: str, where: str):
     """SceneError when the scene does not meet `needs` (see the module docstring)."""
     for key, allowed in (needs or {}).items():
         got = value_at(scene, key)
-        if allowed == PRESENT:
+        if callable(allowed):
+            missing = allowed(scene)
+            if missing:
+                raise SceneError(scene.path, key, f"{where}: {judge!r} needs {missing}")
+        elif allowed == PRESENT:
             if got is _MISSING or got is None:
                 raise SceneError(scene.path, key, f"{where}: {judge!r} needs {key} to be given")
         elif got not in allowed:

@@ -40,7 +40,8 @@ METHOD = fx.method(
             "size": Field("floats", doc="box lengths [Lx, Ly, Lz], m; sites per axis round(L/a)", low=0.0),
             "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)", low=0,
                            low_inclusive=True),
-            "horizon_ratio": positive("horizon delta / a (m = 3.015 is the LAMMPS example)", 3.015),
+            "horizon_ratio": Field("float", 3.015, "horizon delta / a (m = 3.015 is the LAMMPS example); "
+                                   "> 1: a horizon within the spacing holds no bond", low=1.0),
             "density": positive("mass density rho, kg/m^3"),
             "periodic": Field("str", "", "periodic axes, e.g. 'x' or 'xyz'"),
             "notch": Field("floats", None, "slot of removed sites [x0, x1, y0, y1], m (all z)"),

@@ -45,6 +45,19 @@ def _particles(scene):
     return rho * 4.0 / 3.0 * np.pi * R ** 3, R, x, v
 
 
+def one_impact(scene) -> str | None:
+    """What the scene lacks to be one binary impact (the closed forms' and the impact
+    observables' need, validate.needs), or None."""
+    n = len(scene.geometry.get("particles") or ())
+    if n == 2 or (n == 1 and "wall" in scene.effects):
+        return None
+    return (f"one binary impact: two listed spheres, or one and a wall ([effects.wall]); the scene lists "
+            f"{n} sphere{'s' * (n != 1)}{' and no wall' if n == 1 else ''}")
+
+
+IMPACT = {"geometry.particles": one_impact}
+
+
 def impact(scene):
     """(m* kg, R* m, approach speed v m/s, wall?) of the scene's one binary impact: one sphere
     against the first wall plane, or two spheres head-on."""
@@ -80,7 +93,7 @@ def _elastic_hertz(scene):
     return estar, R, v, dmax
 
 
-@VALUES.register("dem_restitution")
+@VALUES.register("dem_restitution", IMPACT)
 def restitution(scene) -> float:
     """e = exp(-pi zeta / sqrt(1 - zeta^2)) for Hooke; the declared e of a restitution dashpot
     (exact for Hooke; Tsuji et al. 1992's fit for Hertz); 1 for an undamped Hertz contact."""
@@ -94,7 +107,7 @@ def restitution(scene) -> float:
     return float(np.exp(-np.pi * z / np.sqrt(1.0 - z * z)))
 
 
-@VALUES.register("dem_contact_time")
+@VALUES.register("dem_contact_time", IMPACT)
 def contact_time(scene) -> float:
     """Hooke: pi / (w0 sqrt(1 - zeta^2)), w0 = sqrt(k/m*); Hertz: 2.943275 delta_max / v, s."""
     c = scene.effects["contact"]
@@ -106,14 +119,14 @@ def contact_time(scene) -> float:
     return float(np.pi / (w0 * np.sqrt(1.0 - _zeta(scene, meff) ** 2)))
 
 
-@VALUES.register("dem_peak_force")
+@VALUES.register("dem_peak_force", IMPACT)
 def peak_force(scene) -> float:
     """Hertz: F_max = (4/3) E* sqrt(R*) delta_max^(3/2), N."""
     estar, R, v, dmax = _elastic_hertz(scene)
     return float(4.0 / 3.0 * estar * np.sqrt(R) * dmax ** 1.5)
 
 
-@VALUES.register("dem_peak_overlap")
+@VALUES.register("dem_peak_overlap", IMPACT)
 def peak_overlap(scene) -> float:
     """Hertz delta_max, m; undamped Hooke v sqrt(m*/k)."""
     c = scene.effects["contact"]

@@ -43,21 +43,21 @@ def _crossings(t, d):
     return (cross(k1 - 1, k1) if k1 > 0 else t[0]), cross(k2 - 1, k2)
 
 
-@observable("contact_time", method=M)
+@observable("contact_time", method=M, needs=ref.IMPACT)
 def contact_time(traj, scene) -> float:
     """Duration of the first contact, s (zero crossings of the overlap, interpolated)."""
     a, b = _crossings(traj.t, overlap_series(traj, scene)[0])
     return float(b - a)
 
 
-@observable("contact_time_error", method=M)
+@observable("contact_time_error", method=M, needs=ref.IMPACT)
 def contact_time_error(traj, scene) -> float:
     """|t_c - t_c,analytic| / t_c,analytic."""
     tc = ref.contact_time(scene)
     return abs(contact_time(traj, scene) - tc) / tc
 
 
-@observable("restitution", method=M)
+@observable("restitution", method=M, needs=ref.IMPACT)
 def restitution(traj, scene) -> float:
     """e = -v_n(after) / v_n(before): relative normal speeds at the last and first sample."""
     d, n = overlap_series(traj, scene)
@@ -66,7 +66,7 @@ def restitution(traj, scene) -> float:
     return -_normal_speed(traj, -1, n) / _normal_speed(traj, 0, n)
 
 
-@observable("restitution_error", method=M)
+@observable("restitution_error", method=M, needs=ref.IMPACT)
 def restitution_error(traj, scene) -> float:
     """|e - e_analytic| / e_analytic."""
     e = ref.restitution(scene)
@@ -104,21 +104,21 @@ def peak_force(traj, scene) -> float:
     return float(_contact_force(traj).max())
 
 
-@observable("peak_force_error", method=M)
+@observable("peak_force_error", method=M, needs=ref.IMPACT)
 def peak_force_error(traj, scene) -> float:
     """|F_max - F_max,Hertz| / F_max,Hertz."""
     f = ref.peak_force(scene)
     return abs(peak_force(traj, scene) - f) / f
 
 
-@observable("hertz_error", method=M)
+@observable("hertz_error", method=M, needs=ref.IMPACT)
 def hertz_error(traj, scene) -> float:
     """max(|t_c / t_c,Hertz - 1|, |F_max / F_max,Hertz - 1|): one number for an elastic Hertz impact
     (the norm of the cross-method cost pages)."""
     return max(contact_time_error(traj, scene), peak_force_error(traj, scene))
 
 
-@observable("peak_overlap", method=M)
+@observable("peak_overlap", method=M, needs=ref.IMPACT)
 def peak_overlap(traj, scene) -> float:
     """Largest overlap of the impact, m."""
     return float(overlap_series(traj, scene)[0].max())
