@@ -38,6 +38,9 @@ ROWS = [
     # a horizon within the lattice spacing holds no bond: ran and blamed the run's length
     (["run", "peridynamics.wave", "--quick", "--set", "geometry.horizon_ratio=0.5"], 2,
      "geometry.horizon_ratio", "> 1"),
+    # a warm-up past the run's end: 37 s of run, then a 0/0 profile and an ordinary failed check
+    (["run", "lattice_gas.couette_fhp1", "--quick", "--set", "time.warmup=100000000"], 2,
+     "time.warmup", "no step is left"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -359,6 +359,9 @@ def resources(scene) -> Resources:
     nbits = 4 if g["lattice"] == "square" else 6 + g["rest_particles"]
     sites = float(g["nx"]) * g["ny"]
     check_sampling(scene, tm["steps"], steps_from="time.steps")
+    if tm["warmup"] and tm["warmup"] >= tm["steps"]:  # every average starts after it: none would
+        raise SceneError(scene.path, "time.warmup", f"time.warmup = {tm['warmup']} is not below time.steps = "
+                         f"{tm['steps']:g}: no step is left to average over")
     samples = tm["steps"] // tm["sample_every"] + 2
     per_sample = 8.0 * (3 + 2 * nbits) * g["ny"] * tm["ensemble"]
     lattice, kept = sites * (16 * nbits + 40), samples * per_sample

@@ -186,6 +186,8 @@ def profile(traj, scene, batch=None):
     cnt, steps = traj.fields["acc_counts"], traj.fields["acc_steps"]
     chunk_start = traj.t - steps
     use = np.flatnonzero((chunk_start >= scene.time["warmup"]) & (steps > 0))
+    if not len(use):
+        raise Unmeasurable(f"{scene.path}: no sampled step after time.warmup")
     if batch is None:
         c, n = cnt[:, use].sum((0, 1)), steps[use].sum() * cnt.shape[0]
     else:
