@@ -41,6 +41,9 @@ ROWS = [
     # a warm-up past the run's end: 37 s of run, then a 0/0 profile and an ordinary failed check
     (["run", "lattice_gas.couette_fhp1", "--quick", "--set", "time.warmup=100000000"], 2,
      "time.warmup", "no step is left"),
+    # a dense box too small for the cutoff: the advice named cells and cutoff, not the density set
+    (["run", "md.nve_energy", "--quick", "--set", "geometry.density=100"], 2, "effects.pair.cutoff",
+     "geometry.density (now 100"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

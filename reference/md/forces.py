@@ -52,7 +52,9 @@ class System:
             raise SceneError(scene.path, "effects.pair.cutoff",
                              f"cutoff + skin = {reach:.6g} sigma must stay below half the box side "
                              f"L/2 = {0.5 * self.length:.6g} (minimum image): raise geometry.cells "
-                             f"(now {scene.geometry['cells']}) or lower the cutoff or time.skin")
+                             f"(now {scene.geometry['cells']}), lower geometry.density (now "
+                             f"{scene.geometry['density']:g}: the box side is cells (4/density)^(1/3)) "
+                             "or lower the cutoff or time.skin")
 
 
 def initial_state(scene, s: System):
