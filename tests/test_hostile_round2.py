@@ -44,6 +44,9 @@ ROWS = [
     # a dense box too small for the cutoff: the advice named cells and cutoff, not the density set
     (["run", "md.nve_energy", "--quick", "--set", "geometry.density=100"], 2, "effects.pair.cutoff",
      "geometry.density (now 100"),
+    # report --case named the id as if it were a file, and an empty one as nothing at all
+    (["report", "--quick", "--case", "nope.nope"], 2, "--case: unknown case id 'nope.nope'", "cases/"),
+    (["report", "--quick", "--case", ""], 2, "--case: unknown case id ''", "valid"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

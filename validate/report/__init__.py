@@ -108,7 +108,8 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
     if only:
         unknown = sorted(set(only) - set(ids))
         if unknown:
-            raise SceneError(unknown[0], "", "unknown case id", sorted(ids))
+            raise SceneError("--case", "", f"unknown case id {unknown[0]!r} (the report runs the cases under "
+                             "cases/; a file elsewhere: partival run PATH)", sorted(ids))
         ids = {k: v for k, v in ids.items() if k in only}
     t_start = time.perf_counter()
     scenes, done, timed = {}, {}, {}
