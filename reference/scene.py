@@ -437,4 +437,7 @@ def _stability(raw, path, i) -> dict:
     s = check_table(raw, STABILITY, path, f"stability.{i}")
     if len(s["bracket"]) != 2 or not s["bracket"][0] < s["bracket"][1]:
         raise SceneError(path, f"stability.{i}.bracket", "expected [low, high] with low < high")
+    if s["rtol"] > s["tolerance"]:  # a coarser bisection reports its bracket's midpoint: a pass by construction
+        raise SceneError(path, f"stability.{i}.rtol", f"the bisection's resolution {s['rtol']:g} (relative) is "
+                         f"coarser than the tolerance {s['tolerance']:g} it is judged by: give rtol <= tolerance")
     return s

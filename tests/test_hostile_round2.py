@@ -47,6 +47,11 @@ ROWS = [
     # report --case named the id as if it were a file, and an empty one as nothing at all
     (["report", "--quick", "--case", "nope.nope"], 2, "--case: unknown case id 'nope.nope'", "cases/"),
     (["report", "--quick", "--case", ""], 2, "--case: unknown case id ''", "valid"),
+    # a bisection coarser than the bracket measured nothing and passed (the midpoint is the theory)
+    (["stability", "mass_spring.chain", "--set", "stability.0.rtol=2"], 2, "stability.0.rtol", "tolerance"),
+    (["stability", "mass_spring.chain", "--set", "stability.0.tolerance=1e-5"], 2, "stability.0.rtol", "coarser"),
+    # two options that contradict each other: --no-run won, silently
+    (["cost", "hertz", "--no-run", "--fresh"], 2, "--fresh", "--no-run"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -58,6 +58,8 @@ def run(args, store, emit) -> int:
     from .rank import collect, table
     if not (isinstance(args.tol, float) and math.isfinite(args.tol) and 0 < args.tol < 1):
         raise SceneError("--tol", "", f"expected a relative error between 0 and 1, got {args.tol!r}")
+    if args.fresh and args.no_run:
+        raise SceneError("--fresh", "", "measures every point again; --no-run measures nothing: give one of them")
     problem = get(args.problem)
     for name in args.route or ():
         problem.route(name)
