@@ -52,6 +52,9 @@ ROWS = [
     (["stability", "mass_spring.chain", "--set", "stability.0.tolerance=1e-5"], 2, "stability.0.rtol", "coarser"),
     # two options that contradict each other: --no-run won, silently
     (["cost", "hertz", "--no-run", "--fresh"], 2, "--fresh", "--no-run"),
+    # an infinite task time limit: an OverflowError traceback from the wait beneath
+    (["run", "mass_spring.harmonic", "--quick", "--timeout", "inf"], 2, "--timeout", "up to"),
+    (["report", "--quick", "--case", "mass_spring.harmonic", "--timeout", "1e300"], 2, "--timeout", "up to"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -102,13 +102,17 @@ def _positive(text: str) -> int:
     return n
 
 
+MAX_TIMEOUT = 1e7  # s (116 days); the waits beneath take no more (inf: an OverflowError traceback)
+
+
 def _seconds(text: str) -> float:
     try:
         t = float(text)
     except ValueError:
         t = 0.0
-    if not t > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    if not 0 < t <= MAX_TIMEOUT:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds up to {MAX_TIMEOUT:g} "
+                                         f"(no limit: leave the option out), got {text!r}")
     return t
 
 
