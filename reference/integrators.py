@@ -152,12 +152,18 @@ def run(c: Carry, accel, h: float, n_steps: int, integrator: str, *, sample=None
 
 
 def energy_guard(energy, e0: float, blowup: float, h: float, scale: float = 1e-300):
-    """guard(n, c) for run(): Diverged when E is non-finite or |E| > blowup * max(|E0|, scale)."""
+    """guard(n, c) for run(): Diverged when E is non-finite or |E| > blowup * max(|E0|, scale);
+    Diverged at step 0 when E0 itself is not finite (an initial state whose energy overflows)."""
+    if not np.isfinite(e0):
+        raise Diverged(0, 0.0, f"the initial energy is not finite (E0 = {e0!r}): the initial state "
+                       "overflows a float (positions, velocities or amplitude too large)")
     limit = blowup * max(abs(e0), scale)
 
     def guard(n, c):
         e = float(energy(c.x, c.v))
-        if not np.isfinite(e) or abs(e) > limit:
+        if not np.isfinite(e):
+            raise Diverged(n, n * h, f"non-finite energy (E = {e!r})")
+        if abs(e) > limit:
             raise Diverged(n, n * h, f"energy blow-up: |E| = {abs(e):.3g} > limit {limit:.3g}")
     return guard
 

@@ -55,6 +55,12 @@ ROWS = [
     # an infinite task time limit: an OverflowError traceback from the wait beneath
     (["run", "mass_spring.harmonic", "--quick", "--timeout", "inf"], 2, "--timeout", "up to"),
     (["report", "--quick", "--case", "mass_spring.harmonic", "--timeout", "1e300"], 2, "--timeout", "up to"),
+    (["workprecision", "mass_spring.harmonic", "--quick", "--engine", "reference", "--engine", "reference"], 2,
+     "--engine", "twice"),
+    (["run", "mass_spring.harmonic", "--quick", "--engine", "reference", "--engine", "reference"], 2,
+     "--engine", "twice"),
+    # an initial state whose energy overflows: "|E| = inf > limit inf" at step 64
+    (["run", "mass_spring.harmonic", "--quick", "--set", "initial.amplitude=1e300"], 1, "initial energy", "overflows"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

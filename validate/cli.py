@@ -155,9 +155,11 @@ def _engines(names) -> list[str]:
     """Check engine names from the command line (SceneError naming --engine)."""
     from .adapters import ENGINES
     ENGINES.load()
-    for name in names or ():
+    for i, name in enumerate(names or ()):
         if name not in ENGINES:
             raise SceneError("--engine", "", f"unknown engine {name!r}", sorted(ENGINES))
+        if name in names[:i]:  # it would run (and be stored) twice
+            raise SceneError("--engine", "", f"engine {name!r} is given twice (each engine once)")
     return list(names or ())
 
 
