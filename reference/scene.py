@@ -368,6 +368,9 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
     if not isinstance(quick, dict):
         raise SceneError(path, "quick", "expected a table of dotted overrides")
     sid = scene_id or case["id"] or f"{spec.name}.{Path(path).stem}"
+    if sid in (".", "..") or any(c in "/\\" or ord(c) < 32 for c in sid):  # ids name files (LAMMPS inputs, pages)
+        raise SceneError(path, "case.id" if case["id"] else "", f"the case id {sid!r} names files: no '/', '\\', "
+                         "control character, '.' or '..' (the file name gives the default id)")
     return Scene(path=path, id=sid, method=spec.name, title=case["title"],
                  description=case["description"], engines=tuple(case["engines"]),
                  geometry=_freeze(sections.get("geometry", {})),

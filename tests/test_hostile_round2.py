@@ -85,3 +85,16 @@ def test_a_case_without_checks_says_so(store):  # noqa: F811
     rows = [json.loads(line) for line in r.stdout.splitlines()]
     assert r.returncode == 0 and len(rows) == 1 and rows[0]["checks"] == [], (r.stdout, r.stderr)
     assert any("no checks" in n for n in rows[0]["notes"]), rows[0]["notes"]
+
+
+@pytest.mark.parametrize("cid", ["../../../../tmp/partival-escape", "a/b", "..", "a\\b", "tab\there"])
+def test_a_case_id_that_is_a_path_is_refused(cid, tmp_path, store):  # noqa: F811
+    """case.id names files (reports/lammps/<id>-<key>.in, the report's pages): '../..' wrote a
+    LAMMPS input outside the repository, 'a/b' a folder under reports/lammps."""
+    text = (ROOT / "cases/dem/hooke_pair.toml").read_text()
+    p = tmp_path / "case.toml"
+    p.write_text(text.replace('method = "dem"', f'method = "dem"\nid = {json.dumps(cid)}', 1))
+    r = cli("run", str(p), "--quick", "--engine", "lammps", store=store)
+    assert r.returncode == 2 and "case.id" in r.stderr and "names files" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and _kept(store)
+    assert not list(ROOT.parent.parent.glob("tmp/partival-escape*"))  # where reports/lammps/../../../.. led
