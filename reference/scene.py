@@ -356,6 +356,11 @@ def from_dict(raw: dict, path: str, scene_id: str | None = None) -> Scene:
         wp["series"] = [check_table(s, SERIES, path, f"workprecision.series.{i}")
                         for i, s in enumerate(wp["series"])]
         distinct(wp["values"], path, "workprecision.values")  # a repeat times one point twice
+        labels = [x["label"] for x in wp["series"]]
+        for i, label in enumerate(labels):  # the store tells the curves apart by label
+            if label in labels[:i]:
+                raise SceneError(path, f"workprecision.series.{i}.label", f"the label {label!r} is given "
+                                 "twice (the results store tells the curves apart by label)")
     stab = tuple(_stability(s, path, i) for i, s in enumerate(_tables(raw, "stability", path)))
     # the store tells studies apart by name (the report's change column): one name, one study
     for table, studies, fallback in (("convergence", conv, "quantity"), ("stability", stab, "parameter")):

@@ -61,6 +61,9 @@ ROWS = [
      "--engine", "twice"),
     # an initial state whose energy overflows: "|E| = inf > limit inf" at step 64
     (["run", "mass_spring.harmonic", "--quick", "--set", "initial.amplitude=1e300"], 1, "initial energy", "overflows"),
+    (["workprecision", "mass_spring.harmonic", "--quick", "--set",
+      "workprecision.series=[{label='a'},{label='a',set={\"time.integrator\"=\"explicit_euler\"}}]"], 2,
+     "workprecision.series.1.label", "twice"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),
