@@ -37,7 +37,7 @@ METHOD = fx.method(
             "amplitude": Field("float", 0.0, "displacement amplitude, m"),
             "mode": Field("int", 1, "mode number for displacement = 'mode'", low=0),
             "velocity": Field("float", 0.0, "initial velocity of every mass, m/s"),
-            "seed": Field("int", 0, "random seed for displacement = 'random'"),
+            "seed": Field("int", 0, "random seed for displacement = 'random'", low=0, low_inclusive=True),
         },
         "time": {
             "integrator": Field("str", doc="time integrator", choices=tuple(INTEGRATORS)),

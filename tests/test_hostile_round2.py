@@ -64,6 +64,11 @@ ROWS = [
     (["workprecision", "mass_spring.harmonic", "--quick", "--set",
       "workprecision.series=[{label='a'},{label='a',set={\"time.integrator\"=\"explicit_euler\"}}]"], 2,
      "workprecision.series.1.label", "twice"),
+    # a negative seed: numpy's "ValueError: expected non-negative integer" in the row (a traceback for DEM)
+    (["run", "beam.dynamics", "--quick", "--engine", "reference", "--set", "initial.seed=-1"], 2, "initial.seed", ">= 0"),
+    (["run", "dem.pour", "--quick", "--engine", "reference", "--set", "geometry.seed=-1"], 2, "geometry.seed", ">= 0"),
+    (["run", "sph.dam_break", "--quick", "--engine", "reference", "--set", "initial.perturbation=0.1",
+      "--set", "initial.seed=-1"], 2, "initial.seed", ">= 0"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -55,7 +55,7 @@ METHOD = fx.method(
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
                            low_inclusive=True),
-            "seed": Field("int", 0, "random seed of the initial noise"),
+            "seed": Field("int", 0, "random seed of the initial noise", low=0, low_inclusive=True),
         },
         "time": {
             "solver": Field("str", "direct", "static solution route", ("direct", "dynamics")),

@@ -42,7 +42,7 @@ METHOD = fx.method(
                                 "nearest-neighbour pitch / diameter", 1.2),
             "jitter": nonnegative("pour, body: random offset amplitude / radius", 0.2),
             "speed": nonnegative("pour: random initial speed amplitude, m/s", 0.0),
-            "seed": Field("int", 0, "pour: random seed"),
+            "seed": Field("int", 0, "pour: random seed", low=0, low_inclusive=True),
             "polydispersity": nonnegative("pour: radii uniform in R (1 +- p)", 0.0),
             "lattice": Field("str", "sc", "body: lattice of the sites (reference.theory.lattices): simple "
                              "cubic, face-centred cubic, hexagonal close packed", ("sc", "fcc", "hcp")),

@@ -57,7 +57,7 @@ METHOD = fx.method(
             "noise": Field("float", 0.0, "random velocity perturbation amplitude, lattice units",
                            low=0.0, low_inclusive=True),
             "mode": Field("int", 1, "wave number of taylor_green / shear_wave (periods per side)", low=0),
-            "seed": Field("int", 0, "random seed of the noise"),
+            "seed": Field("int", 0, "random seed of the noise", low=0, low_inclusive=True),
         },
         "time": {
             "steps": Field("int", 0, "number of steps (or give t_viscous)", low=0, low_inclusive=True),

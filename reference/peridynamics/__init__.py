@@ -52,7 +52,7 @@ METHOD = fx.method(
             "amplitude": Field("float", 0.0, "wave or random velocity amplitude, m/s"),
             "rate": Field("float", 0.0, "expansion: v = rate (x - centre), 1/s"),
             "mode": Field("int", 1, "wave: v_x = amplitude sin(2 pi mode x / Lx)", low=0),
-            "seed": Field("int", 0, "random seed"),
+            "seed": Field("int", 0, "random seed", low=0, low_inclusive=True),
         },
         "time": {
             "integrator": Field("str", "velocity_verlet", "time integrator, or 'static' (linear solve)",

@@ -57,7 +57,7 @@ METHOD = fx.method(
                                   "each particle stays in its own lattice cell: inside the fluid block "
                                   "and the tank, never on a neighbour", low=0.0, low_inclusive=True,
                                   high=0.5, high_inclusive=False),
-            "seed": Field("int", 0, "random seed of the perturbation"),
+            "seed": Field("int", 0, "random seed of the perturbation", low=0, low_inclusive=True),
         },
         "time": {
             "integrator": Field("str", "semi_implicit_euler", "time integrator", tuple(INTEGRATORS)),
