@@ -69,6 +69,9 @@ ROWS = [
     (["run", "dem.pour", "--quick", "--engine", "reference", "--set", "geometry.seed=-1"], 2, "geometry.seed", ">= 0"),
     (["run", "sph.dam_break", "--quick", "--engine", "reference", "--set", "initial.perturbation=0.1",
       "--set", "initial.seed=-1"], 2, "initial.seed", ">= 0"),
+    # a check that compares the only engine with itself was dropped without a word
+    (["run", "mass_spring.harmonic", "--quick", "--set",
+      "expect.1={quantity='trajectory_error',expected='engine:reference',rtol=0.1}"], 2, "expect.1", "none of the case's engines"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),
@@ -106,3 +109,14 @@ def test_a_case_id_that_is_a_path_is_refused(cid, tmp_path, store):  # noqa: F81
     assert r.returncode == 2 and "case.id" in r.stderr and "names files" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and _kept(store)
     assert not list(ROOT.parent.parent.glob("tmp/partival-escape*"))  # where reports/lammps/../../../.. led
+
+
+def test_a_check_against_the_same_engine_under_other_settings_runs(store):  # noqa: F811
+    """beam.dynamics compares the reference's dynamic relaxation with the reference's direct solve
+    (against = "reference", against_set = {time.solver = "direct"}): two of its four checks were
+    dropped as "an engine compared with itself", and the case passed on the other two."""
+    r = cli("run", "beam.dynamics", "--quick", "--json", store=store)
+    (row,) = [json.loads(line) for line in r.stdout.splitlines()]
+    assert r.returncode == 0 and len(row["checks"]) == 4, (row, r.stderr)
+    assert {"|w_dynamics - w_direct| / w_direct", "dynamics wall time / direct-solve wall time"} <= \
+        {c["quantity"] for c in row["checks"]}

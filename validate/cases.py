@@ -74,6 +74,11 @@ def check_names(scene):
         for j, name in enumerate(e["engines"] or ()):  # a typo would drop the check silently
             need(name, ENGINES, f"expect.{i}.engines[{j}]")
         _ref(e["expected"], path, f"expect.{i}.expected", need, scene.override(dict(e["set"])))
+        from .runner import compared_with, compares_itself
+        if not any(x in scene.engines and not compares_itself(e, x) for x in e["engines"] or scene.engines):
+            raise SceneError(path, f"expect.{i}", f"the check applies to none of the case's engines "
+                             f"{list(scene.engines)}: it names {e['engines'] or 'all'} and compares with "
+                             f"{sorted(compared_with(e))} (an engine's run is not compared with itself)")
     for i, c in enumerate(scene.convergence):
         judged(c, f"convergence.{i}")
     if scene.workprecision:

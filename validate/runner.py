@@ -111,6 +111,16 @@ def compared_with(spec) -> set:
     return out | ({spec["against"]} if spec.get("against") else set())
 
 
+def compares_itself(spec, engine: str) -> bool:
+    """Whether a check compares the engine's run with the same run: it says nothing there and
+    applies to the other engines. Against the engine's own run under other settings
+    (`against_set`, e.g. the beam's dynamics against its direct solve) it is a comparison."""
+    ref = spec.get("expected")
+    if isinstance(ref, str) and ref == f"engine:{engine}":
+        return True
+    return spec.get("against") == engine and not spec.get("against_set")
+
+
 def unsupported(scene, spec) -> str | None:
     """Why the engines a table compares with cannot run the scene (None when they can)."""
     others = []
@@ -143,8 +153,7 @@ def groups_of(scene, engine: str) -> dict[str, list]:
     """The checks that apply to the engine, grouped by their override set (canonical JSON)."""
     groups: dict[str, list] = {}
     for e in scene.expect:
-        # a check comparing an engine with itself says nothing: it applies to the others
-        if (e["engines"] is None or engine in e["engines"]) and engine not in compared_with(e):
+        if (e["engines"] is None or engine in e["engines"]) and not compares_itself(e, engine):
             groups.setdefault(json.dumps(thaw(e["set"]), sort_keys=True), []).append(e)
     return groups
 
