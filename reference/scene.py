@@ -286,6 +286,11 @@ def check_overrides(scene: Scene):
             raise SceneError(scene.path, where, f"{what}: {e.key}: {e.message}", e.choices) from None
 
     def study(table, where, sweeps=(), parameter=None):
+        for name in ("set", "against_set"):  # an override of a run: a [case] or study key would change nothing
+            for key in table.get(name) or {}:
+                if key.partition(".")[0] not in SECTIONS:
+                    raise SceneError(scene.path, f"{where}.{name}.{key}", "an override set changes the scene "
+                                     "a run is made of; this key is no part of it", SECTIONS)
         base = apply(scene, table.get("set", {}), f"{where}.set")
         if table.get("against_set") and not table.get("against"):
             raise SceneError(scene.path, f"{where}.against_set", "overrides for the run of `against`, but the "

@@ -72,6 +72,13 @@ ROWS = [
     # a check that compares the only engine with itself was dropped without a word
     (["run", "mass_spring.harmonic", "--quick", "--set",
       "expect.1={quantity='trajectory_error',expected='engine:reference',rtol=0.1}"], 2, "expect.1", "none of the case's engines"),
+    # an override set of a run that sets a check or the case: accepted and ignored
+    (["run", "mass_spring.harmonic", "--quick", "--set", 'expect.0.set={"expect.0.max"=1}'], 2,
+     "expect.0.set.expect.0.max", "no part of it"),
+    (["run", "mass_spring.harmonic", "--quick", "--set", 'expect.0.set={"case.engines"=["lammps"]}'], 2,
+     "expect.0.set.case.engines", "no part of it"),
+    (["converge", "mass_spring.harmonic", "--set", 'convergence.0.set={"quick"={}}'], 2,
+     "convergence.0.set.quick", "no part of it"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),
