@@ -45,7 +45,8 @@ class Field:
     kind: one of _TYPES; default: REQUIRED or a value; doc: meaning with units;
     choices: allowed values (for "value": the allowed words, "analytic:" meaning "analytic:<name>");
     low/high: bounds, strict unless *_inclusive, also on each item of a list and on the number
-    of a "value"; item: for "tables", the schema each table is checked against.
+    of a "value"; item: for "tables", the schema each table is checked against; distinct: each
+    item of a list once (always for "strs").
     A number is always finite: nan and inf are refused for every kind.
     """
 
@@ -58,6 +59,7 @@ class Field:
     low_inclusive: bool = False
     high_inclusive: bool = True
     item: dict | None = None  # "tables": the schema of each table in the list
+    distinct: bool = False  # a list's items each once ("strs": always)
 
     def valid(self) -> tuple:
         """The choices as an error message lists them ("value": <number> and the words)."""
@@ -122,7 +124,7 @@ def _coerce(field: Field, value, path, key):
         one = Field(item, low=field.low, high=field.high, low_inclusive=field.low_inclusive,
                     high_inclusive=field.high_inclusive, choices=field.choices)
         out = [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
-        if kind == "strs":  # names (engines, figures, sides): a repeat runs or draws one thing twice
+        if kind == "strs" or field.distinct:  # names (engines, figures, sides), sweeps: a repeat does one thing twice
             distinct(out, path, key)
         return out
     elif kind == "table":

@@ -79,6 +79,8 @@ ROWS = [
      "expect.0.set.case.engines", "no part of it"),
     (["converge", "mass_spring.harmonic", "--set", 'convergence.0.set={"quick"={}}'], 2,
      "convergence.0.set.quick", "no part of it"),
+    (["run", "beam.fea_convergence", "--quick", "--set", "geometry.fea_cells_sweep=[4, 4, 8]"], 2,
+     "geometry.fea_cells_sweep[1]", "twice"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -50,7 +50,7 @@ METHOD = fx.method(
                                    low=1, low_inclusive=True),
             "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study "
                                      "(at least 3 distinct meshes: two differences make an order)", low=1,
-                                     low_inclusive=True),
+                                     low_inclusive=True, distinct=True),
         },
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
