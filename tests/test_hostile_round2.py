@@ -129,3 +129,15 @@ def test_a_check_against_the_same_engine_under_other_settings_runs(store):  # no
     assert r.returncode == 0 and len(row["checks"]) == 4, (row, r.stderr)
     assert {"|w_dynamics - w_direct| / w_direct", "dynamics wall time / direct-solve wall time"} <= \
         {c["quantity"] for c in row["checks"]}
+
+
+def test_checks_that_share_a_label_keep_every_metric(store):  # noqa: F811
+    """Two checks of one label (the default label is the quantity: dem.pour, dem.drop_fluid and
+    md.nist_thermo have such pairs) kept one metric: the later overwrote the earlier."""
+    label = "velocity Verlet error over 10 periods"
+    r = cli("run", "mass_spring.harmonic", "--quick", "--json", "--set", f"expect.1.label='{label}'",
+            "--set", "expect.1.max=0.5", store=store)
+    (row,) = [json.loads(line) for line in r.stdout.splitlines()]
+    assert r.returncode == 0 and len(row["checks"]) == 2, (row, r.stderr)
+    assert row["metrics"][label] == row["checks"][0]["observed"], row["metrics"]
+    assert row["metrics"][f"{label} [2]"] == row["checks"][1]["observed"], row["metrics"]

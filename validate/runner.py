@@ -172,6 +172,16 @@ def error_fields(e: BaseException, engine: str) -> dict:
     return dict(status="error", error=f"{type(e).__name__}: {e}", traceback=tb)
 
 
+def metric_key(metrics: dict, label: str) -> str:
+    """The label, or "label [2]", "label [3]"... where checks share a label (the default one, the
+    quantity: a later check's value overwrote an earlier one's)."""
+    key, n = label, 1
+    while key in metrics:
+        n += 1
+        key = f"{label} [{n}]"
+    return key
+
+
 def run_group(s, engine: str, specs, unsafe: bool = False) -> dict:
     """One (case, engine, override set) run and the checks that read it: {checks, metrics,
     notes} and, when it raised, the error fields (what was measured before is kept)."""
@@ -189,7 +199,7 @@ def run_group(s, engine: str, specs, unsafe: bool = False) -> dict:
                 spec["expected"], s, spec["quantity"], runs, spec)
             check = evaluate(spec, observed, expected)
             out["checks"].append(check)
-            out["metrics"][spec["label"]] = check["observed"]
+            out["metrics"][metric_key(out["metrics"], spec["label"])] = check["observed"]
     except Exception as e:  # the row says what went wrong; the store keeps only what repeats
         out["failed"] = error_fields(e, engine)
         out["transient"] = not isinstance(e, (SceneError, Diverged, Unmeasurable))
@@ -249,7 +259,9 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
                 if bad:
                     row["nonfinite"] = row.get("nonfinite", []) + bad
                 row["checks"].append(c)
-            row["metrics"].update({k: v for k, v in part["metrics"].items() if k not in ("steps", "setup_s", "run_s")})
+            for k, v in part["metrics"].items():
+                if k not in ("steps", "setup_s", "run_s"):
+                    row["metrics"][metric_key(row["metrics"], k)] = v
             if "failed" in part:
                 row.update(part["failed"])
                 return row
