@@ -135,6 +135,8 @@ def _coerce(field: Field, value, path, key):
     elif kind == "tables":
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise bad
+        if not value:  # as for the other lists: an empty one (walls, bodies, curves) means nothing is there
+            raise SceneError(path, key, "expected a list of at least one table, got []")
         for i, v in enumerate(value):  # validated here, returned as written (the engine fills defaults)
             if field.item is not None:
                 check_table(v, field.item, path, f"{key}.{i}")

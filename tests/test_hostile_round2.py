@@ -81,6 +81,8 @@ ROWS = [
      "convergence.0.set.quick", "no part of it"),
     (["run", "beam.fea_convergence", "--quick", "--set", "geometry.fea_cells_sweep=[4, 4, 8]"], 2,
      "geometry.fea_cells_sweep[1]", "twice"),
+    # an empty list of walls: a numba typing error in the row (and LAMMPS' IndexError)
+    (["run", "dem.hooke_wall", "--quick", "--set", "effects.wall.planes=[]"], 2, "effects.wall.planes", "at least one"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),
