@@ -35,6 +35,11 @@ ROWS = [
      "geometry.particles", "one binary impact"),
     (["run", "dem.hooke_pair", "--quick", "--set",
       "geometry.particles=[{x=[0,0,0]},{x=[0.03,0,0]},{x=[0.06,0,0]}]"], 2, "geometry.particles", "3 spheres"),
+    # spheres that start overlapping (at rest): a ZeroDivisionError after a 15 s run
+    (["run", "dem.hooke_pair", "--quick", "--set", "geometry.particles=[{x=[0,0,0]},{x=[0.001,0,0]}]"], 2,
+     "geometry.particles", "starts apart and approaching"),
+    (["run", "dem.hooke_wall", "--quick", "--set", "geometry.particles=[{x=[0,0,0.05],v=[0,0,1.0]}]"], 2,
+     "geometry.particles", "approach speed"),
     # a horizon within the lattice spacing holds no bond: ran and blamed the run's length
     (["run", "peridynamics.wave", "--quick", "--set", "geometry.horizon_ratio=0.5"], 2,
      "geometry.horizon_ratio", "> 1"),

@@ -49,10 +49,24 @@ def one_impact(scene) -> str | None:
     """What the scene lacks to be one binary impact (the closed forms' and the impact
     observables' need, validate.needs), or None."""
     n = len(scene.geometry.get("particles") or ())
-    if n == 2 or (n == 1 and "wall" in scene.effects):
-        return None
-    return (f"one binary impact: two listed spheres, or one and a wall ([effects.wall]); the scene lists "
-            f"{n} sphere{'s' * (n != 1)}{' and no wall' if n == 1 else ''}")
+    if not (n == 2 or (n == 1 and "wall" in scene.effects)):
+        return (f"one binary impact: two listed spheres, or one and a wall ([effects.wall]); the scene lists "
+                f"{n} sphere{'s' * (n != 1)}{' and no wall' if n == 1 else ''}")
+    m, R, x, v = _particles(scene)
+    if n == 1:
+        w = scene.effects["wall"].params["planes"][0]
+        a, sg = "xyz".index(w["axis"]), (1.0 if w.get("side", "lo") == "lo" else -1.0)
+        gap, closing = sg * (x[0, a] - w["position"]) - R[0], -sg * v[0, a]
+    else:
+        d = x[0] - x[1]
+        if not np.linalg.norm(d) or scene.geometry.get("periodic"):
+            return None  # coincident centres or periodic images: the pre-flight names them
+        gap = float(np.linalg.norm(d)) - R[0] - R[1]
+        closing = -float((v[0] - v[1]) @ d) / max(float(np.linalg.norm(d)), 1e-300)
+    if gap < 0 or not closing > 0:  # the closed forms start from the first touch at the approach speed
+        return (f"an impact that starts apart and approaching: the gap is {gap:.3g} m, the approach speed "
+                f"{closing:.3g} m/s")
+    return None
 
 
 IMPACT = {"geometry.particles": one_impact}
