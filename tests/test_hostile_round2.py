@@ -88,6 +88,7 @@ ROWS = [
      "geometry.fea_cells_sweep[1]", "twice"),
     # an empty list of walls: a numba typing error in the row (and LAMMPS' IndexError)
     (["run", "dem.hooke_wall", "--quick", "--set", "effects.wall.planes=[]"], 2, "effects.wall.planes", "at least one"),
+    (["cost", "hertz", "--no-run", "--route", "dem.reference", "--route", "dem.reference"], 2, "--route", "twice"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),
@@ -148,3 +149,27 @@ def test_checks_that_share_a_label_keep_every_metric(store):  # noqa: F811
     assert r.returncode == 0 and len(row["checks"]) == 2, (row, r.stderr)
     assert row["metrics"][label] == row["checks"][0]["observed"], row["metrics"]
     assert row["metrics"][f"{label} [2]"] == row["checks"][1]["observed"], row["metrics"]
+
+
+def test_two_files_of_one_case_id_are_refused(tmp_path, store):  # noqa: F811
+    """Two files that give one case.id ran, and their rows could not be told apart."""
+    text = (ROOT / "cases/mass_spring/harmonic.toml").read_text().replace(
+        'method = "mass_spring"', 'method = "mass_spring"\nid = "same.id"', 1)
+    a, b = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(text)
+    b.write_text(text)
+    r = cli("run", "--quick", str(a), str(b), store=store)
+    assert r.returncode == 2 and "case.id" in r.stderr and str(a) in r.stderr and str(b) in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and _kept(store)
+
+
+def test_list_of_no_cases_is_refused(tmp_path):
+    """PARTIVAL_CASES naming a folder without cases listed nothing and exited 0."""
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, PARTIVAL_CASES=str(tmp_path / "nothing here"))
+    r = subprocess.run([sys.executable, "-m", "validate", "list", "--json"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "PARTIVAL_CASES" in r.stderr and "nothing here" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and not r.stdout

@@ -184,8 +184,11 @@ def _sets(args) -> dict:
 
 
 def cmd_list(args) -> int:
-    rows = []
-    for cid, path in cases.discover().items():
+    rows, found = [], cases.discover()
+    if not found:  # an empty list and exit 0 read as "no problem"
+        raise SceneError("PARTIVAL_CASES" if "PARTIVAL_CASES" in os.environ else "cases", "",
+                         f"no case file <method>/<name>.toml under {cases.CASES}")
+    for cid, path in found.items():
         try:
             s = cases.load(str(path))
             rows.append(dict(id=cid, method=s.method, path=str(path), title=s.title,
@@ -221,6 +224,11 @@ def cmd_run(args) -> int:
             work.append(dict(case=ref, engine=None, status="error", checks=[], metrics={}, wall_s=0.0,
                              notes=[], error=str(e), bad_input=True))
             continue
+        other = next((w[0].path for w in work if isinstance(w, tuple) and w[0].id == scene.id
+                      and Path(w[0].path).resolve() != Path(scene.path).resolve()), None)
+        if other:  # the store and the report tell cases apart by id
+            raise SceneError(scene.path, "case.id", f"the case id {scene.id!r} is also {other}'s: "
+                             "two cases of one id cannot be told apart in the results")
         work += [(scene, engine) for engine in engines or scene.engines]
     refused = refusals(work, args.unsafe)  # every file and run vetted before any runs
     if refused:

@@ -61,7 +61,9 @@ def run(args, store, emit) -> int:
     if args.fresh and args.no_run:
         raise SceneError("--fresh", "", "measures every point again; --no-run measures nothing: give one of them")
     problem = get(args.problem)
-    for name in args.route or ():
+    for i, name in enumerate(args.route or ()):
+        if name in args.route[:i]:
+            raise SceneError("--route", "", f"route {name!r} is given twice (each route once)")
         problem.route(name)
     rows, new = collect(problem, store, quick=args.quick, fresh=args.fresh, measure=not args.no_run,
                         routes=args.route, progress=_progress)
