@@ -89,6 +89,11 @@ ROWS = [
     # an empty list of walls: a numba typing error in the row (and LAMMPS' IndexError)
     (["run", "dem.hooke_wall", "--quick", "--set", "effects.wall.planes=[]"], 2, "effects.wall.planes", "at least one"),
     (["cost", "hertz", "--no-run", "--route", "dem.reference", "--route", "dem.reference"], 2, "--route", "twice"),
+    # a key that another one silently overrode, a notch that cut nothing: both ran as if not given
+    (["run", "lbm.taylor_green", "--quick", "--engine", "reference", "--set", "initial.amplitude=10"], 2,
+     "initial.amplitude", "give one of"),
+    (["run", "peridynamics.notched_plate", "--quick", "--engine", "reference", "--set",
+      "geometry.notch=[10.0, 11.0, 10.0, 11.0]"], 2, "geometry.notch", "removes no site"),
     # an unknown swept parameter was blamed on the first value
     (["converge", "mass_spring.harmonic", "--set", "convergence.0.parameter='time.dtt'"], 2,
      "convergence.0.parameter", "names no value"),

@@ -196,6 +196,9 @@ def initial_fields(scene, lat: Lattice):
     """rho (nx, ny), u (2, nx, ny) of the [initial] flow and its amplitude U; Taylor-Green carries
     its pressure p = -U^2/4 (cos 2kx + cos 2ky) in rho = 1 + p / c_s^2."""
     ini, nx, ny = scene.initial, lat.nx, lat.ny
+    if ini["reynolds"] > 0 and ini["amplitude"]:  # one of them sets U: the other would be ignored
+        raise SceneError(scene.path, "initial.amplitude", f"initial.reynolds = {ini['reynolds']:g} sets the "
+                         "amplitude U = Re nu / ny: give one of initial.amplitude and initial.reynolds")
     U = ini["reynolds"] * lat.nu / ny if ini["reynolds"] > 0 else ini["amplitude"]
     x, y = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     u = np.zeros((2, nx, ny))

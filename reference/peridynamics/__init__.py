@@ -99,6 +99,10 @@ class Body:
                 raise SceneError(scene.path, "geometry.notch", "needs [x0, x1, y0, y1]")
             x_lo, x_hi, y_lo, y_hi = g["notch"]
             cut = (x0[:, 0] > x_lo) & (x0[:, 0] < x_hi) & (x0[:, 1] > y_lo) & (x0[:, 1] < y_hi)
+            if not cut.any():  # a notch outside the body: the 'notched' plate would be whole
+                raise SceneError(scene.path, "geometry.notch", f"the slot {list(g['notch'])} removes no site: the "
+                                 f"sites span x {x0[:, 0].min():g} to {x0[:, 0].max():g} m, y {x0[:, 1].min():g} to "
+                                 f"{x0[:, 1].max():g} m")
             x0 = x0[~cut]
         self.x0 = x0
         self.vol = np.full(len(x0), a ** 3)
