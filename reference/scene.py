@@ -288,7 +288,7 @@ def check_overrides(scene: Scene):
     def study(table, where, sweeps=(), parameter=None):
         for name in ("set", "against_set"):  # an override of a run: a [case] or study key would change nothing
             for key in table.get(name) or {}:
-                if key.partition(".")[0] not in SECTIONS:
+                if key.partition(".")[0] not in ("", *SECTIONS):  # an empty part: apply_overrides names it
                     raise SceneError(scene.path, f"{where}.{name}.{key}", "an override set changes the scene "
                                      "a run is made of; this key is no part of it", SECTIONS)
         base = apply(scene, table.get("set", {}), f"{where}.set")
