@@ -35,6 +35,11 @@ ROWS = [
      "geometry.particles", "one binary impact"),
     (["run", "dem.hooke_pair", "--quick", "--set",
       "geometry.particles=[{x=[0,0,0]},{x=[0.03,0,0]},{x=[0.06,0,0]}]"], 2, "geometry.particles", "3 spheres"),
+    # 2-component positions are the pre-flight's to name (the impact need must not trip over them)
+    (["run", "dem.hooke_pair", "--quick", "--set", "geometry.particles=[{x=[0,0]},{x=[1,0]}]"], 2,
+     "geometry.particles.0.x", "3"),
+    (["run", "dem.hooke_pair", "--quick", "--set", "geometry.particles=[{x=[0,0,0],v=[1,0]},{x=[1,0,0]}]"], 2,
+     "geometry.particles.0.v", "3"),
     # spheres that start overlapping (at rest): a ZeroDivisionError after a 15 s run
     (["run", "dem.hooke_pair", "--quick", "--set", "geometry.particles=[{x=[0,0,0]},{x=[0.001,0,0]}]"], 2,
      "geometry.particles", "starts apart and approaching"),

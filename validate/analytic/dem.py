@@ -52,7 +52,12 @@ def one_impact(scene) -> str | None:
     if not (n == 2 or (n == 1 and "wall" in scene.effects)):
         return (f"one binary impact: two listed spheres, or one and a wall ([effects.wall]); the scene lists "
                 f"{n} sphere{'s' * (n != 1)}{' and no wall' if n == 1 else ''}")
-    m, R, x, v = _particles(scene)
+    try:
+        m, R, x, v = _particles(scene)
+    except ValueError:  # ragged positions or velocities: the pre-flight names the particle
+        return None
+    if x.shape[1] != 3 or v.shape != x.shape:
+        return None
     if n == 1:
         w = scene.effects["wall"].params["planes"][0]
         a, sg = "xyz".index(w["axis"]), (1.0 if w.get("side", "lo") == "lo" else -1.0)
