@@ -45,7 +45,8 @@ class Field:
     kind: one of _TYPES; default: REQUIRED or a value; doc: meaning with units;
     choices: allowed values (for "value": the allowed words, "analytic:" meaning "analytic:<name>");
     low/high: bounds, strict unless *_inclusive, also on each item of a list and on the number
-    of a "value"; item: for "tables", the schema each table is checked against.
+    of a "value"; item: for "tables", the schema each table is checked against; distinct: each
+    item of a list once (always for "strs").
     A number is always finite: nan and inf are refused for every kind.
     """
 
@@ -58,6 +59,7 @@ class Field:
     low_inclusive: bool = False
     high_inclusive: bool = True
     item: dict | None = None  # "tables": the schema of each table in the list
+    distinct: bool = False  # a list's items each once ("strs": always)
 
     def valid(self) -> tuple:
         """The choices as an error message lists them ("value": <number> and the words)."""
@@ -148,7 +150,10 @@ def _coerce(field: Field, value, path, key):
             raise bad
         one = Field(item, low=field.low, high=field.high, low_inclusive=field.low_inclusive,
                     high_inclusive=field.high_inclusive, choices=field.choices)
-        return [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
+        out = [_coerce(one, v, path, f"{key}[{i}]") for i, v in enumerate(value)]
+        if kind == "strs" or field.distinct:  # names (engines, figures, sides), sweeps: a repeat does one thing twice
+            distinct(out, path, key)
+        return out
     elif kind == "table":
         if not isinstance(value, dict):
             raise bad
@@ -157,6 +162,8 @@ def _coerce(field: Field, value, path, key):
     elif kind == "tables":
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise bad
+        if not value:  # as for the other lists: an empty one (walls, bodies, curves) means nothing is there
+            raise SceneError(path, key, "expected a list of at least one table, got []")
         for i, v in enumerate(value):  # validated here, returned as written (the engine fills defaults)
             if field.item is not None:
                 check_table(v, field.item, path, f"{key}.{i}")
@@ -180,6 +187,15 @@ def _coerce(field: Field, value, path, key):
         if field.high is not None and (value > field.high or (value == field.high and not field.high_inclusive)):
             raise bad
     return value
+
+
+def distinct(values, path, key):
+    """SceneError naming `key[i]` of the first item that repeats an earlier one."""
+    seen = set()
+    for i, v in enumerate(values):
+        if v in seen:
+            raise SceneError(path, f"{key}[{i}]", f"{v!r} is given twice (each item once)")
+        seen.add(v)
 
 
 def _finite_numbers(value, path, key):

@@ -105,13 +105,17 @@ def _positive(text: str) -> int:
     return n
 
 
+MAX_TIMEOUT = 1e7  # s (116 days); the waits beneath take no more (inf: an OverflowError traceback)
+
+
 def _seconds(text: str) -> float:
     try:
         t = float(text)
     except ValueError:
         t = 0.0
-    if not t > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    if not 0 < t <= MAX_TIMEOUT:
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds up to {MAX_TIMEOUT:g} "
+                                         f"(no limit: leave the option out), got {text!r}")
     return t
 
 
@@ -154,9 +158,11 @@ def _engines(names) -> list[str]:
     """Check engine names from the command line (SceneError naming --engine)."""
     from .adapters import ENGINES
     ENGINES.load()
-    for name in names or ():
+    for i, name in enumerate(names or ()):
         if name not in ENGINES:
             raise SceneError("--engine", "", f"unknown engine {name!r}", sorted(ENGINES))
+        if name in names[:i]:  # it would run (and be stored) twice
+            raise SceneError("--engine", "", f"engine {name!r} is given twice (each engine once)")
     return list(names or ())
 
 
@@ -181,8 +187,11 @@ def _sets(args) -> dict:
 
 
 def cmd_list(args) -> int:
-    rows = []
-    for cid, path in cases.discover().items():
+    rows, found = [], cases.discover()
+    if not found:  # an empty list and exit 0 read as "no problem"
+        raise SceneError("PARTIVAL_CASES" if "PARTIVAL_CASES" in os.environ else "cases", "",
+                         f"no case file <method>/<name>.toml under {cases.CASES}")
+    for cid, path in found.items():
         try:
             s = cases.load(str(path))
             rows.append(dict(id=cid, method=s.method, path=str(path), title=s.title,
@@ -218,6 +227,11 @@ def cmd_run(args) -> int:
             work.append(dict(case=ref, engine=None, status="error", checks=[], metrics={}, wall_s=0.0,
                              notes=[], error=str(e), bad_input=True))
             continue
+        other = next((w[0].path for w in work if isinstance(w, tuple) and w[0].id == scene.id
+                      and Path(w[0].path).resolve() != Path(scene.path).resolve()), None)
+        if other:  # the store and the report tell cases apart by id
+            raise SceneError(scene.path, "case.id", f"the case id {scene.id!r} is also {other}'s: "
+                             "two cases of one id cannot be told apart in the results")
         work += [(scene, engine) for engine in engines or scene.engines]
     refused = refusals(work, args.unsafe)  # every file and run vetted before any runs
     if refused:

@@ -119,6 +119,16 @@ def compared_with(spec) -> set:
     return out | ({spec["against"]} if spec.get("against") else set())
 
 
+def compares_itself(spec, engine: str) -> bool:
+    """Whether a check compares the engine's run with the same run: it says nothing there and
+    applies to the other engines. Against the engine's own run under other settings
+    (`against_set`, e.g. the beam's dynamics against its direct solve) it is a comparison."""
+    ref = spec.get("expected")
+    if isinstance(ref, str) and ref == f"engine:{engine}":
+        return True
+    return spec.get("against") == engine and not spec.get("against_set")
+
+
 def unsupported(scene, spec) -> str | None:
     """Why the engines a table compares with cannot run the scene (None when they can)."""
     others = []
@@ -151,10 +161,7 @@ def groups_of(scene, engine: str) -> dict[str, list]:
     """The checks that apply to the engine, grouped by their override set (canonical JSON)."""
     groups: dict[str, list] = {}
     for e in scene.expect:
-        # a check comparing an engine with itself says nothing: it applies to the others,
-        # unless against_set runs the partner differently (e.g. another implementation)
-        if (e["engines"] is None or engine in e["engines"]) and (engine not in compared_with(e)
-                                                                or (e.get("against") == engine and e["against_set"])):
+        if (e["engines"] is None or engine in e["engines"]) and not compares_itself(e, engine):
             groups.setdefault(json.dumps(thaw(e["set"]), sort_keys=True), []).append(e)
     return groups
 
@@ -171,6 +178,16 @@ def error_fields(e: BaseException, engine: str) -> dict:
         return dict(status="error", error=f"unmeasurable: {e}")
     tb = getattr(e, "remote_traceback", "") or traceback.format_exc(limit=4)
     return dict(status="error", error=f"{type(e).__name__}: {e}", traceback=tb)
+
+
+def metric_key(metrics: dict, label: str) -> str:
+    """The label, or "label [2]", "label [3]"... where checks share a label (the default one, the
+    quantity: a later check's value overwrote an earlier one's)."""
+    key, n = label, 1
+    while key in metrics:
+        n += 1
+        key = f"{label} [{n}]"
+    return key
 
 
 def run_group(s, engine: str, specs, unsafe: bool = False) -> dict:
@@ -190,7 +207,7 @@ def run_group(s, engine: str, specs, unsafe: bool = False) -> dict:
                 spec["expected"], s, spec["quantity"], runs, spec)
             check = evaluate(spec, observed, expected)
             out["checks"].append(check)
-            out["metrics"][spec["label"]] = check["observed"]
+            out["metrics"][metric_key(out["metrics"], spec["label"])] = check["observed"]
     except Exception as e:  # the row says what went wrong; the store keeps only what repeats
         out["failed"] = error_fields(e, engine)
         out["transient"] = not isinstance(e, (SceneError, Diverged, Unmeasurable))
@@ -223,6 +240,8 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
             return row
         if not groups:  # a case without checks still runs: its metrics are the result
             groups[json.dumps({})] = []
+            row["notes"].append("the case declares no checks ([[expect]]): the run's metrics are its "
+                                "result, nothing was compared")
         scenes = [scene.override(json.loads(k)) for k in groups]
         vet_all(scenes, unsafe)
         tasks = [Task(run_group, (s, engine, [thaw(e) for e in specs], unsafe),
@@ -248,7 +267,9 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
                 if bad:
                     row["nonfinite"] = row.get("nonfinite", []) + bad
                 row["checks"].append(c)
-            row["metrics"].update({k: v for k, v in part["metrics"].items() if k not in ("steps", "setup_s", "run_s")})
+            for k, v in part["metrics"].items():
+                if k not in ("steps", "setup_s", "run_s"):
+                    row["metrics"][metric_key(row["metrics"], k)] = v
             if "failed" in part:
                 row.update(part["failed"])
                 return row

@@ -50,12 +50,12 @@ METHOD = fx.method(
                                    low=1, low_inclusive=True),
             "fea_cells_sweep": Field("ints", [], "FEA elements across the height, mesh-convergence study "
                                      "(at least 3 distinct meshes: two differences make an order)", low=1,
-                                     low_inclusive=True),
+                                     low_inclusive=True, distinct=True),
         },
         "initial": {
             "noise": Field("float", 0.0, "random initial displacement amplitude, m (dynamics)", low=0.0,
                            low_inclusive=True),
-            "seed": Field("int", 0, "random seed of the initial noise"),
+            "seed": Field("int", 0, "random seed of the initial noise", low=0, low_inclusive=True),
         },
         "time": {
             "solver": Field("str", "direct", "static solution route", ("direct", "dynamics")),

@@ -58,7 +58,7 @@ METHOD = fx.method(
             "noise": Field("float", 0.0, "random velocity perturbation amplitude, lattice units",
                            low=0.0, low_inclusive=True),
             "mode": Field("int", 1, "wave number of taylor_green / shear_wave (periods per side)", low=0),
-            "seed": Field("int", 0, "random seed of the noise"),
+            "seed": Field("int", 0, "random seed of the noise", low=0, low_inclusive=True),
         },
         "time": {
             "steps": Field("int", 0, "number of steps (or give t_viscous)", low=0, low_inclusive=True),
@@ -196,6 +196,9 @@ def initial_fields(scene, lat: Lattice):
     """rho (nx, ny), u (2, nx, ny) of the [initial] flow and its amplitude U; Taylor-Green carries
     its pressure p = -U^2/4 (cos 2kx + cos 2ky) in rho = 1 + p / c_s^2."""
     ini, nx, ny = scene.initial, lat.nx, lat.ny
+    if ini["reynolds"] > 0 and ini["amplitude"]:  # one of them sets U: the other would be ignored
+        raise SceneError(scene.path, "initial.amplitude", f"initial.reynolds = {ini['reynolds']:g} sets the "
+                         "amplitude U = Re nu / ny: give one of initial.amplitude and initial.reynolds")
     U = ini["reynolds"] * lat.nu / ny if ini["reynolds"] > 0 else ini["amplitude"]
     x, y = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     u = np.zeros((2, nx, ny))

@@ -42,7 +42,8 @@ METHOD = fx.method(
             "size": Field("floats", doc="box lengths [Lx, Ly, Lz], m; sites per axis round(L/a)", low=0.0),
             "count": Field("ints", [0, 0, 0], "sites per axis where > 0 (overrides size/spacing)", low=0,
                            low_inclusive=True),
-            "horizon_ratio": positive("horizon delta / a (m = 3.015 is the LAMMPS example)", 3.015),
+            "horizon_ratio": Field("float", 3.015, "horizon delta / a (m = 3.015 is the LAMMPS example); "
+                                   "> 1: a horizon within the spacing holds no bond", low=1.0),
             "density": positive("mass density rho, kg/m^3"),
             "periodic": Field("str", "", "periodic axes, e.g. 'x' or 'xyz'"),
             "notch": Field("floats", None, "slot of removed sites [x0, x1, y0, y1], m (all z)"),
@@ -53,7 +54,7 @@ METHOD = fx.method(
             "amplitude": Field("float", 0.0, "wave or random velocity amplitude, m/s"),
             "rate": Field("float", 0.0, "expansion: v = rate (x - centre), 1/s"),
             "mode": Field("int", 1, "wave: v_x = amplitude sin(2 pi mode x / Lx)", low=0),
-            "seed": Field("int", 0, "random seed"),
+            "seed": Field("int", 0, "random seed", low=0, low_inclusive=True),
         },
         "time": {
             **time_fields("integrator", "dt", "t_end", "sample_every", "blowup", dt=1.0, t_end=1.0),
@@ -97,6 +98,10 @@ class Body:
                 raise SceneError(scene.path, "geometry.notch", "needs [x0, x1, y0, y1]")
             x_lo, x_hi, y_lo, y_hi = g["notch"]
             cut = (x0[:, 0] > x_lo) & (x0[:, 0] < x_hi) & (x0[:, 1] > y_lo) & (x0[:, 1] < y_hi)
+            if not cut.any():  # a notch outside the body: the 'notched' plate would be whole
+                raise SceneError(scene.path, "geometry.notch", f"the slot {list(g['notch'])} removes no site: the "
+                                 f"sites span x {x0[:, 0].min():g} to {x0[:, 0].max():g} m, y {x0[:, 1].min():g} to "
+                                 f"{x0[:, 1].max():g} m")
             x0 = x0[~cut]
         self.x0 = x0
         self.vol = np.full(len(x0), a ** 3)

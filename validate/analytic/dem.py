@@ -45,6 +45,38 @@ def _particles(scene):
     return rho * 4.0 / 3.0 * np.pi * R ** 3, R, x, v
 
 
+def one_impact(scene) -> str | None:
+    """What the scene lacks to be one binary impact (the closed forms' and the impact
+    observables' need, validate.needs), or None."""
+    n = len(scene.geometry.get("particles") or ())
+    if not (n == 2 or (n == 1 and "wall" in scene.effects)):
+        return (f"one binary impact: two listed spheres, or one and a wall ([effects.wall]); the scene lists "
+                f"{n} sphere{'s' * (n != 1)}{' and no wall' if n == 1 else ''}")
+    try:
+        m, R, x, v = _particles(scene)
+    except ValueError:  # ragged positions or velocities: the pre-flight names the particle
+        return None
+    if x.shape[1] != 3 or v.shape != x.shape:
+        return None
+    if n == 1:
+        w = scene.effects["wall"].params["planes"][0]
+        a, sg = "xyz".index(w["axis"]), (1.0 if w.get("side", "lo") == "lo" else -1.0)
+        gap, closing = sg * (x[0, a] - w["position"]) - R[0], -sg * v[0, a]
+    else:
+        d = x[0] - x[1]
+        if not np.linalg.norm(d) or scene.geometry.get("periodic"):
+            return None  # coincident centres or periodic images: the pre-flight names them
+        gap = float(np.linalg.norm(d)) - R[0] - R[1]
+        closing = -float((v[0] - v[1]) @ d) / max(float(np.linalg.norm(d)), 1e-300)
+    if gap < 0 or not closing > 0:  # the closed forms start from the first touch at the approach speed
+        return (f"an impact that starts apart and approaching: the gap is {gap:.3g} m, the approach speed "
+                f"{closing:.3g} m/s")
+    return None
+
+
+IMPACT = {"geometry.particles": one_impact}
+
+
 def impact(scene):
     """(m* kg, R* m, approach speed v m/s, wall?) of the scene's one binary impact: one sphere
     against the first wall plane, or two spheres head-on."""
@@ -80,7 +112,7 @@ def _elastic_hertz(scene):
     return estar, R, v, dmax
 
 
-@VALUES.register("dem_restitution")
+@VALUES.register("dem_restitution", IMPACT)
 def restitution(scene) -> float:
     """e = exp(-pi zeta / sqrt(1 - zeta^2)) for Hooke; the declared e of a restitution dashpot
     (exact for Hooke; Tsuji et al. 1992's fit for Hertz); 1 for an undamped Hertz contact."""
@@ -94,7 +126,7 @@ def restitution(scene) -> float:
     return float(np.exp(-np.pi * z / np.sqrt(1.0 - z * z)))
 
 
-@VALUES.register("dem_contact_time")
+@VALUES.register("dem_contact_time", IMPACT)
 def contact_time(scene) -> float:
     """Hooke: pi / (w0 sqrt(1 - zeta^2)), w0 = sqrt(k/m*); Hertz: 2.943275 delta_max / v, s."""
     c = scene.effects["contact"]
@@ -106,14 +138,14 @@ def contact_time(scene) -> float:
     return float(np.pi / (w0 * np.sqrt(1.0 - _zeta(scene, meff) ** 2)))
 
 
-@VALUES.register("dem_peak_force")
+@VALUES.register("dem_peak_force", IMPACT)
 def peak_force(scene) -> float:
     """Hertz: F_max = (4/3) E* sqrt(R*) delta_max^(3/2), N."""
     estar, R, v, dmax = _elastic_hertz(scene)
     return float(4.0 / 3.0 * estar * np.sqrt(R) * dmax ** 1.5)
 
 
-@VALUES.register("dem_peak_overlap")
+@VALUES.register("dem_peak_overlap", IMPACT)
 def peak_overlap(scene) -> float:
     """Hertz delta_max, m; undamped Hooke v sqrt(m*/k)."""
     c = scene.effects["contact"]
