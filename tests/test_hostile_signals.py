@@ -300,6 +300,11 @@ RANKS = [
     (["converge", "dem.hooke_pair", "--engine", "lammps", "--np", "64"], {"PARTIVAL_MAX_RANKS": "8"}, "budget of 8"),
     (["report", "--quick", "--case", "dem.hooke_pair", "--np", "64"], {"PARTIVAL_MAX_RANKS": "4"}, "budget of 4"),
     (["run", "dem.hooke_pair", "--np", "2"], {"PARTIVAL_MAX_RANKS": "two"}, "PARTIVAL_MAX_RANKS"),
+    # -j: four workers a core (or PARTIVAL_MAX_JOBS)
+    (["run", "dem.hooke_pair", "mass_spring.harmonic", "-j", "1000"], {}, "1000 worker processes exceed the budget"),
+    (["report", "--quick", "--case", "dem.hooke_pair", "-j", "3"], {"PARTIVAL_MAX_JOBS": "2"}, "budget of 2"),
+    (["stability", "mass_spring.chain", "-j", "9"], {"PARTIVAL_MAX_JOBS": "8"}, "budget of 8"),
+    (["run", "dem.hooke_pair", "-j", "2"], {"PARTIVAL_MAX_JOBS": "0"}, "PARTIVAL_MAX_JOBS"),
 ]
 
 
@@ -311,7 +316,8 @@ def test_np_above_the_rank_budget_is_refused_before_any_work(tmp_path, args, env
     p = start([*args, *(["--out", str(tmp_path / "out")] if args[0] == "report" else [])], store, env=env)
     out, err = finish(p, timeout=120)
     assert p.returncode == 2, (p.returncode, err)
-    key = "PARTIVAL_MAX_RANKS" if "PARTIVAL_MAX_RANKS" in words else "--np"
+    key = next((k for k in ("PARTIVAL_MAX_RANKS", "PARTIVAL_MAX_JOBS") if k in words),
+               "-j" if "-j" in args else "--np")
     assert err.startswith(f"partival: {key}") and words in err and "Traceback" not in err, err
     assert not stored(store) and not list((tmp_path / "out").glob("**/*.*"))  # the folder may be probed
     assert time.monotonic() - t0 < 60

@@ -11,18 +11,32 @@ from . import cache
 from .execute import drive, make_pool
 
 
-def rank_budget() -> int:
-    """The most MPI ranks one run may start: PARTIVAL_MAX_RANKS, else the cores this process may
-    run on (ranks beyond them only wait for one another, and thousands exhaust the machine)."""
-    text = os.environ.get("PARTIVAL_MAX_RANKS", "")
+def _cores() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def _count_from_env(name: str, default: int) -> int:
+    text = os.environ.get(name, "")
     if text:
         try:
             if int(text) >= 1:
                 return int(text)
         except ValueError:
             pass
-        raise SceneError("PARTIVAL_MAX_RANKS", "", f"expected a positive whole number, got {text!r}")
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        raise SceneError(name, "", f"expected a positive whole number, got {text!r}")
+    return default
+
+
+def rank_budget() -> int:
+    """The most MPI ranks one run may start: PARTIVAL_MAX_RANKS, else the cores this process may
+    run on (ranks beyond them only wait for one another, and thousands exhaust the machine)."""
+    return _count_from_env("PARTIVAL_MAX_RANKS", _cores())
+
+
+def job_budget() -> int:
+    """The most worker processes (-j) a command may start: PARTIVAL_MAX_JOBS, else four a core
+    (workers beyond the cores only share them; a thousand exhaust the machine's processes)."""
+    return _count_from_env("PARTIVAL_MAX_JOBS", 4 * _cores())
 
 
 class Session:
@@ -37,6 +51,9 @@ class Session:
         if np > rank_budget():  # before anything starts
             raise SceneError("--np", "", f"{np} MPI ranks exceed the budget of {rank_budget()} (the cores "
                              "this process may use; PARTIVAL_MAX_RANKS sets another)")
+        if jobs > job_budget():
+            raise SceneError("-j", "", f"{jobs} worker processes exceed the budget of {job_budget()} (four a "
+                             "core this process may use; PARTIVAL_MAX_JOBS sets another)")
         self.timeout, self.np = timeout, np
         self.env = {"PARTIVAL_LAMMPS_NP": str(np)}
         os.environ["PARTIVAL_LAMMPS_NP"] = str(np)  # pre-flight and supports() run here
