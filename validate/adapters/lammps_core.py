@@ -108,6 +108,26 @@ def run_mpi(setup, chunks, steps, gather, np_: int, timeout=None) -> dict:
             return {k: z[k] for k in z.files}
 
 
+def run_lmp(inp, np_: int, dump) -> None:
+    """Run the saved LAMMPS input `inp` (a Path) with the shipped `lmp` under mpiexec -n np_, in
+    its folder; EngineError with the reason unless it ends well and writes `dump`."""
+    import subprocess
+    from pathlib import Path
+    import lammps
+    from .child import DEFAULT_TIMEOUT, EngineError
+    from ..interrupt import run_program
+    lmp, mpiexec = Path(lammps.__file__).parent / "lmp", Path(sys.prefix) / "bin" / "mpiexec"
+    try:
+        proc = run_program([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
+                            "-screen", "none", "-nocite"], cwd=inp.parent, env=mpi_env(), timeout=DEFAULT_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        raise EngineError(f"lmp under mpiexec -n {np_} did not finish within {DEFAULT_TIMEOUT:g} s "
+                          "(killed; PARTIVAL_ENGINE_TIMEOUT sets the limit)") from None
+    if proc.returncode != 0 or not dump.exists():
+        tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
+        raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")
+
+
 def ranks() -> int:
     """MPI ranks requested with `partival run --np N` (1: the library in a child process)."""
     return max(1, int(os.environ.get("PARTIVAL_LAMMPS_NP", "1")))

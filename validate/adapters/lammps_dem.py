@@ -14,8 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -26,10 +24,8 @@ from reference.preflight import check_resources
 from reference.schema import step_count
 from reference.trajectory import Trajectory
 from ..cases import ROOT
-from ..interrupt import run_program
 from ..results import atomic_write
-from .child import DEFAULT_TIMEOUT, EngineError
-from .lammps_core import NAN_GUARD, dump_frames, ranks, run_script
+from .lammps_core import NAN_GUARD, dump_frames, ranks, run_lmp, run_script
 
 OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
 # the effects this translator places; each model declares its own LAMMPS text (`lammps`)
@@ -229,22 +225,9 @@ def run(scene) -> Trajectory:
 
 def _mpi(inp: Path, np_: int, dump: Path, n: int) -> dict:
     """Run the saved input with the shipped lmp under mpiexec; parse the dump."""
-    import lammps
-    lmp = Path(lammps.__file__).parent / "lmp"
-    mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
-    env = dict(os.environ, LD_LIBRARY_PATH=os.pathsep.join(
-        [str(Path(sys.prefix) / "lib"), os.environ.get("LD_LIBRARY_PATH", "")]))
     if dump.exists():
         dump.unlink()
-    try:
-        proc = run_program([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
-                            "-screen", "none", "-nocite"], cwd=inp.parent, env=env, timeout=DEFAULT_TIMEOUT)
-    except subprocess.TimeoutExpired:
-        raise EngineError(f"lmp under mpiexec -n {np_} did not finish within {DEFAULT_TIMEOUT:g} s "
-                          "(killed; PARTIVAL_ENGINE_TIMEOUT sets the limit)") from None
-    if proc.returncode != 0 or not dump.exists():
-        tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
-        raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")
+    run_lmp(inp, np_, dump)
     return parse_dump(dump, n)
 
 

@@ -19,8 +19,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -32,11 +30,10 @@ from reference.scene import thaw
 from reference.schema import step_count
 from reference.trajectory import Trajectory
 from ..cases import ROOT
-from ..interrupt import run_program
 from ..results import atomic_write
 from . import effects_outside
-from .child import DEFAULT_TIMEOUT, EngineError, run_isolated
-from .lammps_core import NAN_GUARD, dump_frames, open_lammps, ranks
+from .child import run_isolated
+from .lammps_core import NAN_GUARD, dump_frames, open_lammps, ranks, run_lmp
 
 OUT = Path(os.environ.get("PARTIVAL_LAMMPS_DIR", ROOT / "reports" / "lammps"))
 SUPPORTED = {"pair": {"lj_cut", "lj_cut_shifted"}, "tail": {"analytic"}, "thermostat": {"langevin"}}
@@ -197,24 +194,11 @@ def run(scene) -> Trajectory:
 
 def _mpi(inp: Path, np_: int, dump: Path, n: int, stem: Path) -> dict:
     """Run the saved input with the shipped lmp under mpiexec; parse the dump and the files."""
-    import lammps
-    lmp = Path(lammps.__file__).parent / "lmp"
-    mpiexec = Path(sys.prefix) / "bin" / "mpiexec"
-    env = dict(os.environ, LD_LIBRARY_PATH=os.pathsep.join(
-        [str(Path(sys.prefix) / "lib"), os.environ.get("LD_LIBRARY_PATH", "")]))
     thermo_file, rdf_file = stem.parent / f"{stem.name}-thermo.txt", stem.parent / f"{stem.name}-rdf.txt"
     for f in (dump, thermo_file, rdf_file):
         if f.exists():
             f.unlink()
-    try:
-        proc = run_program([str(mpiexec), "-n", str(np_), str(lmp), "-in", inp.name, "-log", "none",
-                            "-screen", "none", "-nocite"], cwd=inp.parent, env=env, timeout=DEFAULT_TIMEOUT)
-    except subprocess.TimeoutExpired:
-        raise EngineError(f"lmp under mpiexec -n {np_} did not finish within {DEFAULT_TIMEOUT:g} s "
-                          "(killed; PARTIVAL_ENGINE_TIMEOUT sets the limit)") from None
-    if proc.returncode != 0 or not dump.exists():
-        tail = (proc.stdout + proc.stderr).strip().splitlines()[-5:]
-        raise EngineError(f"lmp under mpiexec -n {np_} failed (exit {proc.returncode}): {' | '.join(tail)}")
+    run_lmp(inp, np_, dump)
     out = parse_dump(dump, n)
     thermo = np.loadtxt(thermo_file, ndmin=2)
     out["rdf"] = parse_rdf(rdf_file) if rdf_file.exists() else None
