@@ -15,7 +15,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh
 
 from . import effects as fx
-from .integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, integrate, n_samples,
+from .integrators import (EQUATION, STABLE_H_OMEGA, check_sampling, integrate, n_samples,
                           step_count, time_fields)
 from .preflight import Limit, Resources, steps_of
 from .schema import REQUIRED, Field, positive

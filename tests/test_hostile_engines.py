@@ -204,3 +204,13 @@ def test_engines_json_names_each_engines_own_methods_and_version(tmp_path):
             assert not (r["version"] or "").startswith("partival"), r
     assert rows["golly"]["methods"] == ["automata"] and rows["lifelib"]["methods"] == ["automata"]
     assert "mpi" not in rows["lammps"]["methods"] and "dem" in rows["lammps"]["methods"]
+
+
+def test_golly_version_is_read_from_bgollys_banner(tmp_path):
+    """bgolly is not installed here: a stand-in that prints its banner exercises the reader."""
+    from validate.adapters.golly import _version_of
+    exe = tmp_path / "bgolly"
+    exe.write_text("#!/bin/sh\necho 'This is bgolly 4.3 Copyright 2005-2024 The Golly Gang.'\n")
+    exe.chmod(0o755)
+    assert _version_of(str(exe)) == "golly 4.3"
+    assert _version_of(str(tmp_path / "missing")).startswith("golly unknown (FileNotFoundError")

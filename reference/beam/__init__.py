@@ -24,7 +24,7 @@ from scipy.sparse.linalg import eigsh, splu
 from . import lattice as bl
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .. import effects as fx
-from ..integrators import EQUATION, INTEGRATORS, STABLE_H_OMEGA, run, start, time_fields
+from ..integrators import EQUATION, STABLE_H_OMEGA, run, start, time_fields
 from ..preflight import Limit, Resources
 from ..schema import Field, SceneError, positive
 from ..trajectory import Diverged, Trajectory

@@ -18,7 +18,7 @@ import numpy as np
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from . import body_terms as _body_terms  # noqa: F401
 from .. import effects as fx
-from ..integrators import INTEGRATORS, step_count, time_fields
+from ..integrators import step_count, time_fields
 from ..schema import Field, nonnegative, positive
 from ..trajectory import Trajectory
 from .system import PARTICLE

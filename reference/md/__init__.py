@@ -18,7 +18,7 @@ import numpy as np
 from . import terms as _terms  # noqa: F401  (registers the effect models)
 from .forces import Model, System, fcc_lattice
 from .. import effects as fx
-from ..integrators import (EQUATION, INTEGRATORS, STABLE_H_OMEGA, check_sampling, energy_guard, n_samples,
+from ..integrators import (EQUATION, STABLE_H_OMEGA, check_sampling, energy_guard, n_samples,
                            sample_steps, start, step_count, time_fields)
 from ..integrators import run as run_steps
 from ..preflight import Limit, Resources, steps_of

@@ -22,7 +22,7 @@ import numpy as np
 
 from .. import effects as fx
 from . import terms as _terms  # noqa: F401  (registers the effect models)
-from ..integrators import EQUATION, INTEGRATORS, run, sample_steps, samples_note, start, time_fields
+from ..integrators import EQUATION, run, sample_steps, samples_note, start, time_fields
 from ..preflight import Limit, Resources, steps_of
 from ..schema import Field, SceneError, positive, sampled_steps, steps_covering
 from .geometry import build_layout, counts

@@ -19,6 +19,7 @@ import functools
 import os
 import re
 import shutil
+import subprocess
 import tempfile
 from pathlib import Path
 
@@ -47,7 +48,7 @@ def _version_of(exe) -> str:
     if exe is None:
         return "golly not installed"
     try:
-        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=30).stdout
+        out = run_program([exe, "-h"], timeout=30).stdout
     except (OSError, subprocess.SubprocessError) as e:
         return f"golly unknown ({type(e).__name__}: {e})"
     m = re.search(r"This is bgolly (\S+)", out)

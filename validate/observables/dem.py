@@ -127,7 +127,7 @@ def peak_overlap(traj, scene) -> float:
 @observable("max_overlap_ratio", method=M)
 def max_overlap_ratio(traj, scene) -> float:
     """Largest overlap over the run divided by the smallest radius (pairs and walls)."""
-    (lo, hi, per, length), R = _box(scene), traj.fields["radius"]
+    (lo, _, per, length), R = _box(scene), traj.fields["radius"]
     worst = 0.0
     for x in traj.x:
         p = _pairs(x, 2 * R.max(), lo, per, length)
