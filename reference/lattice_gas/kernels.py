@@ -43,7 +43,7 @@ def mix(z):
     z = (z ^ (z >> S27)) * C2
     return z ^ (z >> S31)
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def bern(idx, keys, s0, digits, ndig):
     if ndig == 0:
         return Z
@@ -58,7 +58,7 @@ def bern(idx, keys, s0, digits, ndig):
             x = r & x
     return x
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def pull(src, k, js, w, wm, wp, s):
     """Word w of link k pulled from row js shifted by s in {-1, 0, 1} sites (wm, wp: w -+ 1
     with wrap-around)."""
@@ -82,7 +82,7 @@ def shifts(s):
     return Z, Z, Z, Z
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model):
     """Post-collision links of FHP-I (model 2) or FHP-II (model 3); any other model: no change."""
     if model < 2:
@@ -119,7 +119,7 @@ def fhp_tri(n0, n1, n2, n3, n4, n5, n6, r, model):
     return c0, c1, c2, c3, c4, c5, c6
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def bern_span(out, g0, g1, goff, keys, s0, digits, ndig):
     """out[g] = bern(g + goff, keys, s0, digits, ndig) for g0 <= g < g1, the digit loop outside
     (same AND/OR ladder, same words, vectorised over g; goff: see flat_tri)."""
@@ -152,7 +152,7 @@ def pull_flat(s2, k, g, o, sh):
             | ((s2[k, at(g, o + 1)] << S63) & mu))
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def flat_tri(s2, d2, a2, g0, g1, goff, off, sh, model, chir, ralt, key, rest, nf):
     """Flat positions g0 <= g < g1 of one block of stored rows (no solid or moving site): pull
     link k from g + off[k] (its source row, same parity everywhere in the block, so one shift
@@ -175,7 +175,7 @@ def flat_tri(s2, d2, a2, g0, g1, goff, off, sh, model, chir, ralt, key, rest, nf
             d2[6, u] = c6
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def flat_sq(s2, d2, a2, g0, g1, off, sh, nf):
     """HPP's flat_tri: pull, pair flip, forcing (2 -> 0)."""
     for g in range(g0, g1):
@@ -190,7 +190,7 @@ def flat_sq(s2, d2, a2, g0, g1, off, sh, nf):
         d2[0, u], d2[1, u], d2[2, u], d2[3, u] = c0, c1, c2, c3
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def ghosts(a, s):
     """Ghost words of stored row s of every plane: word 0 = word nw, word nw + 1 = word 1."""
     nw = a.shape[2] - 2
@@ -212,7 +212,7 @@ def ghost_rows(a, nblk):
                 a[k, r0 + h + 1, w] = a[k, r0 + 1, w]
 
 
-@nb.njit(inline="always", cache=True)
+@nb.njit(cache=True)
 def row_counts(src, dst, s, j, off, nlinks, counts):
     """counts[0, k, j] += particles pulled into row j on link k (a periodic shift of its source
     row s + off[k], so that row's count), counts[1, k, j] += particles of stored row s of dst."""
