@@ -167,3 +167,28 @@ def test_two_tasks_per_worker_in_flight_unless_timed_or_limited():
             pool.shutdown()
         assert out[0].get() == [x * x for x in range(12)] and out[1].get() == [0, 1, 4]
         assert pool.most == most, (kw, pool.most)
+
+
+def grouped(fn, xs, group):
+    res = yield [Task(fn, (x,), label=f"{fn.__name__} {x}", group=group) for x in xs]
+    return [r["value"] for r in res]
+
+
+def test_a_group_waits_for_its_first_task_while_other_work_runs():
+    """Tasks of one group (an engine's compiled kernels for one method) do not start beside the
+    group's first task: the second worker takes the next plan's work meanwhile, and once one
+    task of the group has finished the rest run side by side. Without other work the group's
+    tasks still run (never a stall); results in order as ever."""
+    pool = Local(2)
+    try:
+        out = drive([grouped(span, range(4), "reference lattice_gas"), plan(span, range(3))], pool)
+        alone = drive([grouped(span, range(3), "reference lbm")], pool)
+    finally:
+        pool.shutdown()
+    group, other = out[0].get(), out[1].get()
+    first = min(group)
+    assert all(s[0] >= first[1] for s in group if s != first)  # none beside the first
+    assert any(a < first[1] for a, _, _ in other)  # the other worker ran the next plan meanwhile
+    rest = sorted(group)[1:]
+    assert any(a < b0 for (a, _, _), (_, b0, _) in zip(rest[1:], rest))  # then side by side
+    assert len(alone[0].get()) == 3

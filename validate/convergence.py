@@ -55,6 +55,7 @@ def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=No
                   f"{len(scenes)} levels" + (" and their judges' runs" if judged else ""))
         spec = thaw(study)
         tasks = [Task(level_error, (s, engine, spec, unsafe), label=f"{scene.id} [{engine}] {name} {v:g}",
+                      group=f"{engine} {scene.method}",
                       key=key("convergence", s, [engine, *sorted(compared_with(study))], spec,
                               engine=engine, unsafe=unsafe) if key else None)
                  for s, v in zip(scenes, study["values"])]

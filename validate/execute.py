@@ -55,6 +55,9 @@ class Task:
     env: dict = field(default_factory=dict)
     accept: Callable | None = None  # accept(stored result) -> bool: is what was stored still usable
     shrink: Callable | None = None  # shrink(value) -> what the store keeps of a value
+    # group: tasks that build the same compiled code (an engine and a method: numba's kernels,
+    # written to its disk cache by the first run that compiles them); see _Driver._next
+    group: str = ""
 
 
 @dataclass(frozen=True)
@@ -409,6 +412,7 @@ class _Driver:
         self.on_done, self.on_task = on_done, on_task
         self.ready, self.inflight, self.suspects = (deque(), deque()), {}, deque()
         self.inline = isinstance(pool, Inline)
+        self.warm = set()  # groups of which a task has finished
 
     def run(self, plans, lanes=None):
         plans = list(plans)
@@ -443,11 +447,27 @@ class _Driver:
                 0 if ordinary < self.capacity - keep and (self.ready[0] or todo[0]) else None
             if lane is None:
                 break
-            if self.ready[lane]:
-                self._submit(*self.ready[lane].popleft())
+            k = self._next(self.ready[lane], more=bool(todo[lane]))
+            if k is not None:
+                item = self.ready[lane][k]
+                del self.ready[lane][k]
+                self._submit(*item)
             else:
                 i, gen = todo[lane].popleft()
                 self._advance(_Node(gen, top=i, lane=lane), None)
+
+    def _next(self, ready, more: bool):
+        """The position in `ready` of the task to start next, or None to plan the next plan
+        first (more: there is one). In order, except that a task whose group has no finished
+        task yet waits while another of its group runs: two workers compiling the same kernels
+        at once (a case's run and its convergence levels) pay the compilation twice, where the
+        second, started after the first finished, loads it from numba's cache (a cold
+        lattice-gas case compiles for 15-35 s)."""
+        busy = {t.group for _, _, t, _, _ in self.inflight.values() if t.group}
+        for k, (_, _, task, *_) in enumerate(ready):
+            if not task.group or task.group in self.warm or task.group not in busy:
+                return k
+        return None if more else (0 if ready else None)
 
     def _submit(self, node, slot, task, tries=0):
         args = task.args if self.inline else portable(task.args)
@@ -515,6 +535,8 @@ class _Driver:
                 self.ready[item[0].lane].appendleft(item)
 
     def _finish_task(self, node, slot, task, res):
+        if task.group:
+            self.warm.add(task.group)
         if self.store is not None and task.key:
             res = self.store.keep(task, res)
         if self.on_task:

@@ -251,7 +251,7 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
         vet_all(scenes, unsafe)
         tasks = [Task(run_group, (s, engine, [thaw(e) for e in specs], unsafe),
                       key=key(s, engine, specs) if key else None,
-                      label=f"{scene.id} [{engine}] run {k}")
+                      label=f"{scene.id} [{engine}] run {k}", group=f"{engine} {scene.method}")
                  for s, (k, specs) in zip(scenes, groups.items())]
         setup = time.perf_counter() - t0
         results = yield tasks

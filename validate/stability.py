@@ -122,6 +122,7 @@ def _study_plan(scene, engine, i, study, key):
     def task(v):
         s = base.override({study["parameter"]: v})
         return Task(probe, (base, spec, v, engine), label=f"{scene.id} [{engine}] {name} {v:.6g}",
+                    group=f"{engine} {scene.method}",
                     key=key("stability", s, [engine, *sorted(compared_with(study))], spec,
                             engine=engine, value=v) if key else None)
 
