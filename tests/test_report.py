@@ -206,3 +206,28 @@ def test_force_answers_only_with_what_this_run_kept(tmp_path, monkeypatch):
     assert cache.load_trajectory("old") is None
     cache.save_trajectory("new", {"made": "now"})
     assert cache.load_trajectory("new") == {"made": "now"}
+
+
+def test_a_benchmarks_compilation_runs_untimed_beside_the_checks_unless_the_store_answers_it(tmp_path):
+    """A benchmark that declares `warm` (what it compiles) gets an untimed task in the parallel
+    phase (lane 0), before its timed slot (lane 1, alone with the machine); none when the store
+    holds the benchmark's result, which then is not run at all."""
+    from partival.validate.cache import Cache
+    from partival.validate.report import _timing
+    from partival.validate.report.plan import bench_task
+
+    class S:
+        cache, np = None, 1
+
+    def warm_labels(session):
+        phases = _timing(session, {}, {}, ["lattice_gas", "peridynamics"], False, [])
+        untimed = [p for p in phases if p.lane == 0]
+        assert all(p.lane == 1 for p in phases if p not in untimed)
+        return [next(plan).__getitem__(0).label for p in untimed for plan in p.plans]
+
+    assert warm_labels(S()) == ["bench lattice_gas (compile)"]  # peridynamics declares none
+    s = S()
+    s.cache = Cache(tmp_path / "cache", "r1", False)
+    task = bench_task("lattice_gas", False, s)
+    s.cache.keep(task, dict(ok=True, value={}, wall_s=1.0))
+    assert warm_labels(s) == []

@@ -1,6 +1,6 @@
 """Benchmarks: throughput measured in one run, reference beside peers and the machine.
 
-A benchmark module registers `@benchmark(name, title[, alone])` on `fn(quick: bool) -> dict` returning
+A benchmark module registers `@benchmark(name, title[, alone, warm])` on `fn(quick: bool) -> dict` returning
 {"columns": [...], "rows": [dict, ...], "notes": [str, ...]} and optionally "plot":
 {x, y, group, xlabel, ylabel, loglog}, which the report draws from the rows. Benchmarks are never timed tests: tests may run them in quick
 mode only to check that they work, never to assert a time. `partival bench` runs them and
@@ -63,11 +63,14 @@ def shown_columns(columns) -> list[str]:
     return [c for c in columns if not (c in ALIASES and ALIASES[c] in columns)]
 
 
-def benchmark(name: str, title: str, alone: bool = False):
+def benchmark(name: str, title: str, alone: bool = False, warm=None):
     """alone: the benchmark uses more than one core at once (threads, MPI ranks), so the report
-    runs it with every other worker idle, after everything else."""
+    runs it with every other worker idle, after everything else. warm: a function of no
+    arguments that builds what the timed runs run and nothing else (numba compiles to its disk
+    cache), so that the report does it in the parallel phase and not in the benchmark's slot,
+    where the whole machine waits for it; it measures nothing (the benchmark warms up anyway)."""
     def deco(fn):
-        fn.title, fn.alone = title, alone
+        fn.title, fn.alone, fn.warm = title, alone, warm
         claim(BENCHMARKS, name, fn, "benchmark", origin(fn))
         return fn
     return deco

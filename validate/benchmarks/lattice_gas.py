@@ -172,7 +172,32 @@ def add_bound(r, machine, kernel, rate_key="site_updates_per_s", best_key="best_
         r["best_fraction_of_bound"] = r[best_key] / r["bound_per_s"]
 
 
-@benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling", alone=True)
+def compile_kernels() -> None:
+    """Compile what the benchmark runs (numba, to its disk cache), on small lattices: the look-up
+    table, the bit-sliced sweeps serial and threaded with and without counts, temporal blocking
+    serial and threaded, the copy and the roofline's kernels. Measures nothing."""
+    from partival.reference.lattice_gas import bits as B
+    from . import roofline
+
+    nb = B.kernels()["nb"]
+    threads = [t for t in (1, 2) if t <= nb.config.NUMBA_NUM_THREADS]
+    for model in MODELS:
+        sc = _scene(model, 256)
+        sys_ = lg.System(sc)
+        cells = lg.initial_cells(sc, sys_, np.random.default_rng(0))
+        lg.LutEngine(sys_, cells.copy(), seed=7).advance(0, 1)
+        for th in threads:
+            for blocking in (None, (8, 4)):
+                eng = lg.BitEngine(sys_, cells.copy(), 7, th, blocking=blocking)
+                eng.advance(0, 2)
+                eng.advance(2, 2, np.zeros((2, sys_.lat.nbits, 256), np.int64))
+    bandwidth(threads[-1], mib=1, repeats=1)
+    roofline.copy_bandwidth(2 ** 16, threads[-1], repeats=1, moved=2 ** 16)
+    roofline.clock_hz(links=1000, repeats=1)
+
+
+@benchmark("lattice_gas", "Lattice gas: site updates per second and the memory ceiling", alone=True,
+           warm=compile_kernels)
 def lattice_gas_benchmark(quick: bool) -> dict:
     from partival.reference.lattice_gas import bits as B
     from .roofline import Machine

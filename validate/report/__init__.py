@@ -332,7 +332,7 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
     """The timed work, one task at a time: work-precision points and the one-core benchmarks
     (lane 1), then each benchmark that uses several cores (alone)."""
     from ..benchmarks import BENCHMARKS
-    from .plan import bench_task, single, timing_plan
+    from .plan import bench_task, single, timing_plan, warm_task
     wp = [cid for cid, s in scenes.items() if s.workprecision]
 
     def put(i, outcome):
@@ -353,9 +353,19 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
         return finished
 
     alone = {n for n in names if getattr(BENCHMARKS.get_fn(n), "alone", False)}
-    phases = [Phase([timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
+    # untimed, beside the checks: the benchmarks' compilation (a failure there shows again,
+    # and is reported, when the benchmark runs)
+    warm = [n for n in names if getattr(BENCHMARKS.get_fn(n), "warm", None) and _will_run(bench_task(n, quick, session), session)]
+    phases = [Phase([single(warm_task(n)) for n in warm], lambda i, outcome: None)]
+    phases += [Phase([timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
     phases += [Phase([single(bench_task(n, quick, session))], bench_done(n), lane=1, alone=n in alone) for n in names]
     return phases
+
+
+def _will_run(task, session) -> bool:
+    """Whether the store will not answer the task (so that its preparation is worth doing)."""
+    c = session.cache
+    return c is None or not task.key or c.force or c.get(task.key) is None
 
 
 def _bench_page(out, bench, env, quick):

@@ -166,3 +166,14 @@ def bench_task(name: str, quick: bool, session) -> Task:
                                 code=cache.code_hash((fn.__module__,)), data=cache.data_hash(),
                                 packages=environment()["packages"], machine=machine(), np=session.np))
     return Task(bench_task_fn, (name, quick), key=key, label=f"bench {name}")
+
+
+def warm_bench(name: str) -> None:
+    from ..benchmarks import BENCHMARKS
+    BENCHMARKS.get_fn(name).warm()
+
+
+def warm_task(name: str) -> Task:
+    """The benchmark's build (compilation), untimed, in the parallel phase (never stored: what it
+    leaves is numba's disk cache)."""
+    return Task(warm_bench, (name,), label=f"bench {name} (compile)")
