@@ -188,8 +188,22 @@ def margolus_rows(n, steps):
     return rows
 
 
+def compile_kernels() -> None:
+    """Compile what the benchmark runs (numba, to its disk cache) on a 512^2 soup: the bit-packed
+    Life kernels on 1 and 2 threads, plain and temporally blocked, and the lattice gases'
+    one-thread sweeps with the copies (lattice_gas.compile_kernels). Measures nothing."""
+    from .lattice_gas import compile_kernels as lattice_gas_kernels
+
+    check_identity()
+    system = A.System(_scene("life", 512))
+    cells = P.soup((512, 512), 0.5, np.random.default_rng(1))
+    for th in [t for t in (1, 2) if t <= (os.cpu_count() or 1)]:
+        E.BitEngine(system, cells.copy(), threads=th, blocking=(16, 4)).advance(8)
+    lattice_gas_kernels(threads=(1,), blocked=False)
+
+
 @benchmark("automata", "Computing automata: Life against lifelib and Golly, the extreme-SIMD table",
-           alone=True)
+           alone=True, warm=compile_kernels)
 def automata_benchmark(quick: bool) -> dict:
     threads = [t for t in (1, 2) if t <= (os.cpu_count() or 1)]
     check_identity()

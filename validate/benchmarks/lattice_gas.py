@@ -172,22 +172,22 @@ def add_bound(r, machine, kernel, rate_key="site_updates_per_s", best_key="best_
         r["best_fraction_of_bound"] = r[best_key] / r["bound_per_s"]
 
 
-def compile_kernels() -> None:
+def compile_kernels(threads=(1, 2), blocked: bool = True) -> None:
     """Compile what the benchmark runs (numba, to its disk cache), on small lattices: the look-up
-    table, the bit-sliced sweeps serial and threaded with and without counts, temporal blocking
-    serial and threaded, the copy and the roofline's kernels. Measures nothing."""
+    table, the bit-sliced sweeps on each of `threads` with and without counts, temporal blocking
+    (blocked), the copy and the roofline's kernels. Measures nothing."""
     from partival.reference.lattice_gas import bits as B
     from . import roofline
 
     nb = B.kernels()["nb"]
-    threads = [t for t in (1, 2) if t <= nb.config.NUMBA_NUM_THREADS]
+    threads = [t for t in threads if t <= nb.config.NUMBA_NUM_THREADS]
     for model in MODELS:
         sc = _scene(model, 256)
         sys_ = lg.System(sc)
         cells = lg.initial_cells(sc, sys_, np.random.default_rng(0))
         lg.LutEngine(sys_, cells.copy(), seed=7).advance(0, 1)
         for th in threads:
-            for blocking in (None, (8, 4)):
+            for blocking in (None, (8, 4)) if blocked else (None,):
                 eng = lg.BitEngine(sys_, cells.copy(), 7, th, blocking=blocking)
                 eng.advance(0, 2)
                 eng.advance(2, 2, np.zeros((2, sys_.lat.nbits, 256), np.int64))

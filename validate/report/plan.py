@@ -175,5 +175,6 @@ def warm_bench(name: str) -> None:
 
 def warm_task(name: str) -> Task:
     """The benchmark's build (compilation), untimed, in the parallel phase (never stored: what it
-    leaves is numba's disk cache)."""
-    return Task(warm_bench, (name,), label=f"bench {name} (compile)")
+    leaves is numba's disk cache). One group: the benchmarks share kernels (automata times the
+    lattice gases too), which the first to finish leaves compiled for the others."""
+    return Task(warm_bench, (name,), label=f"bench {name} (compile)", group="benchmark compilation")
