@@ -7,6 +7,7 @@ documented in README.md. Keys are only ever added, never renamed. Exit status: 0
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import math
 import os
@@ -485,6 +486,14 @@ def cmd_mutants(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    # a crash in native code (numba, LAMMPS's library, VTK) prints where Python was, on stderr:
+    # one CI run's report ended by SIGSEGV when a SIGTERM came, and left nothing to read
+    import faulthandler
+    if not faulthandler.is_enabled() and sys.stderr is not None and hasattr(sys.stderr, "fileno"):
+        try:
+            faulthandler.enable()
+        except (OSError, ValueError, io.UnsupportedOperation):  # a stderr without a file descriptor
+            pass
     try:
         with handled():  # SIGTERM takes Ctrl-C's path (partival.validate.interrupt)
             return {"list": cmd_list, "run": cmd_run, "converge": cmd_converge,
