@@ -107,3 +107,16 @@ def test_what_a_child_prints_goes_to_stderr_not_into_the_json_on_stdout(capfd):
     out, err = capfd.readouterr()
     assert "Compiling" not in out and "C level" not in out
     assert "Compiling" in err and "C level" in err
+
+
+def _hash_of(s):
+    import sys
+    return hash(s), sys.flags.hash_randomization
+
+
+def test_children_hash_strings_alike_so_that_generated_code_is_the_same_in_each():
+    """Every child starts unsalted (PYTHONHASHSEED=0 unless set): pystencils writes a kernel's
+    wrapper in set order, and salted hashing made each lbmpy child write other C for the same
+    kernel, past pystencils' compiled-module cache (partival.validate.adapters.child._start_env)."""
+    a, b = run_isolated(_hash_of, "partival"), run_isolated(_hash_of, "partival")
+    assert a == b and a[1] == 0

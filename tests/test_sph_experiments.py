@@ -149,6 +149,15 @@ def test_wetted_radius_of_a_disc():
     R = (3 * len(disc) / (4 * np.pi)) ** (1 / 3) * dx  # the radius of the particles' volume
     s = scene(drop_radius=0.01)
     assert ob.drop_spreading_factor(run([0.0, 1.0], x, dx=dx), s) == pytest.approx(Rw / R, rel=0.03)
+    # against the viscous regime: Re = 2 R V / nu = 2 * 0.01 * 1.6 / 1e-3 = 32, 0.87 * 32^(1/5) = 1.74
+    s = scene(drop_radius=0.01, drop_speed=1.6)
+    s.effects = {"viscosity": SimpleNamespace(model="morris", params={"nu": 1e-3})}
+    beta = ob.drop_spreading_factor(run([0.0, 1.0], x, dx=dx), s)
+    assert ob.drop_spreading_error(run([0.0, 1.0], x, dx=dx), s) == pytest.approx(abs(beta / 1.74 - 1), rel=1e-12)
+    assert ob._viscous_drop(s) is None
+    assert "viscosity" in ob._viscous_drop(scene(drop_radius=0.01, drop_speed=1.6))
+    assert "drop_speed" in ob._viscous_drop(scene(drop_radius=0.01, drop_speed=0.0))
+    assert "drop" in ob._viscous_drop(scene())
 
 
 def test_drop_layout():

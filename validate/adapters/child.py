@@ -45,6 +45,15 @@ _BOOT = ("import os, pickle, sys\n"
          "_serve(i, o)\n")
 
 
+def _start_env() -> dict:
+    """The environment a child starts with: this process's, with string hashing unsalted unless
+    PYTHONHASHSEED is set. Set order follows the salt, and pystencils writes a kernel's wrapper
+    (its fields' shape checks) in set order: every new lbmpy child wrote other C for the same
+    kernel, so its compiled-module cache (keyed by a hash of the code) never answered and gcc ran
+    on every build, 3-6 s of a 5-13 s lbmpy step (lbm.duct's D3Q19 TRT, 2026-12-24)."""
+    return dict(os.environ, PYTHONHASHSEED=os.environ.get("PYTHONHASHSEED", "0"))
+
+
 class Died(Exception):
     """The child's pipe closed before its answer came."""
 
@@ -54,7 +63,8 @@ class _Child:
 
     def __init__(self):
         self.proc = subprocess.Popen([sys.executable, "-c", _BOOT], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, bufsize=0, start_new_session=True)
+                                     stdout=subprocess.PIPE, bufsize=0, start_new_session=True,
+                                     env=_start_env())
         self.owner, self.calls, self.lock = os.getpid(), 0, threading.Lock()
         _LIVE.add(self)
         self._send(sys.path)

@@ -181,3 +181,24 @@ def drop_spreading_factor(traj, scene) -> float:
     radius drop_radius are a few percent fewer or more than its volume holds)."""
     R = (3 * traj.x.shape[1] / (4 * np.pi)) ** (1 / 3) * _dx(traj, scene)
     return float(wetted_radius(traj, scene).max() / R)
+
+
+def _viscous_drop(scene):
+    """What the viscous-regime correlation needs besides the drop: a kinematic viscosity
+    (effects.viscosity.nu > 0, Morris's), a sentence, or None."""
+    if _drop_scene(scene):
+        return _drop_scene(scene)
+    if _number(scene, "geometry.drop_speed") <= 0:
+        return "a drop thrown at the plate (geometry.drop_speed > 0: Re = 0 has no spreading)"
+    return None if _number(scene, "effects.viscosity.nu") > 0 else \
+        "a kinematic viscosity (effects.viscosity.nu > 0: the Morris viscosity)"
+
+
+@observable("drop_spreading_error", method=M, needs={"geometry.drop_radius": _viscous_drop})
+def drop_spreading_error(traj, scene) -> float:
+    """|beta_max / (0.87 Re^(1/5)) - 1|: drop_spreading_factor against the viscous regime's
+    correlation (Clanet et al. 2004; Roisman 2009's prefactor), Re = 2 R V / nu of the scene's
+    drop_radius, drop_speed and viscosity (the error a work-precision study plots)."""
+    Re = (2 * _number(scene, "geometry.drop_radius") * _number(scene, "geometry.drop_speed")
+          / _number(scene, "effects.viscosity.nu"))
+    return abs(drop_spreading_factor(traj, scene) / float(ex.viscous_spreading(Re)) - 1.0)
