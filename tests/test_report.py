@@ -209,7 +209,7 @@ def test_force_answers_only_with_what_this_run_kept(tmp_path, monkeypatch):
 
 
 def test_a_benchmarks_compilation_runs_untimed_beside_the_checks_unless_the_store_answers_it(tmp_path):
-    """A benchmark that declares `warm` (what it compiles) gets an untimed task in the parallel
+    """A full benchmark that declares `warm` (what it compiles) gets an untimed task in the parallel
     phase (lane 0), before its timed slot (lane 1, alone with the machine); none when the store
     holds the benchmark's result, which then is not run at all."""
     from partival.validate.cache import Cache
@@ -226,6 +226,7 @@ def test_a_benchmarks_compilation_runs_untimed_beside_the_checks_unless_the_stor
         return [next(plan).__getitem__(0).label for p in untimed for plan in p.plans]
 
     assert warm_labels(S()) == ["bench lattice_gas (compile)"]  # peridynamics declares none
+    assert not [p for p in _timing(S(), {}, {}, ["lattice_gas"], True, []) if p.lane == 0 and p.plans]  # quick
     s = S()
     s.cache = Cache(tmp_path / "cache", "r1", False)
     task = bench_task("lattice_gas", False, s)
