@@ -7,7 +7,6 @@ documented in README.md. Keys are only ever added, never renamed. Exit status: 0
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import math
 import os
@@ -492,7 +491,7 @@ def main(argv=None) -> int:
     if not faulthandler.is_enabled() and sys.stderr is not None and hasattr(sys.stderr, "fileno"):
         try:
             faulthandler.enable()
-        except (OSError, ValueError, io.UnsupportedOperation):  # a stderr without a file descriptor
+        except (OSError, ValueError):  # a stderr without a file descriptor (io.UnsupportedOperation is both)
             pass
     try:
         with handled():  # SIGTERM takes Ctrl-C's path (partival.validate.interrupt)

@@ -5,7 +5,7 @@ import numpy as np
 
 from partival.reference.scene import thaw
 from . import adapters
-from .execute import Inline, Task, drive, value
+from .execute import Inline, Task, drive, kernel_group, value
 from .observables import observe
 from .runner import Runs, compared_with, provenance, simulate, unsupported, vet_all, vet_study
 
@@ -55,7 +55,7 @@ def converge_plan(scene, engine: str = "reference", unsafe: bool = False, key=No
                   f"{len(scenes)} levels" + (" and their judges' runs" if judged else ""))
         spec = thaw(study)
         tasks = [Task(level_error, (s, engine, spec, unsafe), label=f"{scene.id} [{engine}] {name} {v:g}",
-                      group=f"{engine} {scene.method}",
+                      group=kernel_group(engine, scene),
                       key=key("convergence", s, [engine, *sorted(compared_with(study))], spec,
                               engine=engine, unsafe=unsafe) if key else None)
                  for s, v in zip(scenes, study["values"])]

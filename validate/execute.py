@@ -55,9 +55,14 @@ class Task:
     env: dict = field(default_factory=dict)
     accept: Callable | None = None  # accept(stored result) -> bool: is what was stored still usable
     shrink: Callable | None = None  # shrink(value) -> what the store keeps of a value
-    # group: tasks that build the same compiled code (an engine and a method: numba's kernels,
-    # written to its disk cache by the first run that compiles them); see _Driver._next
+    # group: tasks that build the same compiled code (kernel_group: an engine and a method, whose
+    # numba kernels the first run to compile them writes to the disk cache); see _Driver._next
     group: str = ""
+
+
+def kernel_group(engine: str, scene) -> str:
+    """The Task.group of an engine's runs of a scene's method: they share its compiled kernels."""
+    return f"{engine} {scene.method}"
 
 
 @dataclass(frozen=True)

@@ -225,7 +225,7 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
     set here, runs each as a task (run_group), and merges them in order into one row, exactly
     as a run one after another: the first error ends the row. key(s, engine, specs) -> the
     task's content key (None: not stored)."""
-    from .execute import Task
+    from .execute import Task, kernel_group
     row = dict(case=scene.id, engine=engine, status="pass", checks=[], metrics={}, wall_s=0.0,
                notes=[], error=None)
     t0 = time.perf_counter()
@@ -251,7 +251,7 @@ def case_plan(scene, engine: str, unsafe: bool = False, key=None):
         vet_all(scenes, unsafe)
         tasks = [Task(run_group, (s, engine, [thaw(e) for e in specs], unsafe),
                       key=key(s, engine, specs) if key else None,
-                      label=f"{scene.id} [{engine}] run {k}", group=f"{engine} {scene.method}")
+                      label=f"{scene.id} [{engine}] run {k}", group=kernel_group(engine, scene))
                  for s, (k, specs) in zip(scenes, groups.items())]
         setup = time.perf_counter() - t0
         results = yield tasks

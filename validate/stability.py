@@ -12,7 +12,7 @@ from partival.reference.preflight import check_resources, study_budget, study_st
 from .adapters.reference import preflight, resources
 from .observables import observe
 from partival.reference.scene import thaw
-from .execute import Inline, Task, drive, value
+from .execute import Inline, Task, drive, kernel_group, value
 from .runner import Runs, compared_with, provenance, reference_value, simulate, unsupported, vet_study
 
 
@@ -122,7 +122,7 @@ def _study_plan(scene, engine, i, study, key):
     def task(v):
         s = base.override({study["parameter"]: v})
         return Task(probe, (base, spec, v, engine), label=f"{scene.id} [{engine}] {name} {v:.6g}",
-                    group=f"{engine} {scene.method}",
+                    group=kernel_group(engine, scene),
                     key=key("stability", s, [engine, *sorted(compared_with(study))], spec,
                             engine=engine, value=v) if key else None)
 

@@ -186,8 +186,9 @@ def drop_spreading_factor(traj, scene) -> float:
 def _viscous_drop(scene):
     """What the viscous-regime correlation needs besides the drop: a kinematic viscosity
     (effects.viscosity.nu > 0, Morris's), a sentence, or None."""
-    if _drop_scene(scene):
-        return _drop_scene(scene)
+    missing = _drop_scene(scene)
+    if missing:
+        return missing
     if _number(scene, "geometry.drop_speed") <= 0:
         return "a drop thrown at the plate (geometry.drop_speed > 0: Re = 0 has no spreading)"
     return None if _number(scene, "effects.viscosity.nu") > 0 else \

@@ -355,11 +355,12 @@ def _timing(session, scenes, timed, names, quick, bench) -> list[Phase]:
     alone = {n for n in names if getattr(BENCHMARKS.get_fn(n), "alone", False)}
     # untimed, beside the checks: the full benchmarks' compilation (a failure there shows again,
     # and is reported, when the benchmark runs; a quick benchmark runs fewer kernels than it builds)
+    tasks = {n: bench_task(n, quick, session) for n in names}
     warm = [] if quick else [n for n in names if getattr(BENCHMARKS.get_fn(n), "warm", None)
-                             and _will_run(bench_task(n, quick, session), session)]
+                             and _will_run(tasks[n], session)]
     phases = [Phase([single(warm_task(n)) for n in warm], lambda i, outcome: None)]
     phases += [Phase([timing_plan(scenes[cid], session) for cid in wp], put, lane=1)]
-    phases += [Phase([single(bench_task(n, quick, session))], bench_done(n), lane=1, alone=n in alone) for n in names]
+    phases += [Phase([single(tasks[n])], bench_done(n), lane=1, alone=n in alone) for n in names]
     return phases
 
 
