@@ -20,6 +20,13 @@ initial populations again for the next run of the same kind: lbmpy's import, the
 and the C compiler then run once per kind of step, not once per run (they took 2-2.5 s of every
 run). `prepare(scene)` builds the step before a work-precision point's timed runs, so that no
 timed run generates code (partival.validate.workprecision).
+
+pystencils keeps each compiled module in its user cache (~/.cache/pystencils/cpujit) under a hash
+of the C code and of the compiler's command line, whose -I flags name the headers of pystencils
+and numpy inside this checkout's .venv: every new checkout missed the cache and ran gcc again on
+every kernel (84 modules, ~110 s of one core, in a fresh clone's report). `stable_includes` points
+those flags at a copy of the same headers kept per package version under ~/.cache/partival, so a
+kernel compiled once on a machine is found again from any checkout (docs/scale.md).
 """
 from __future__ import annotations
 
@@ -63,8 +70,10 @@ def spec_of(scene) -> dict:
 
 
 def kernel_config(threads: int = 1, avx512: bool = False):
-    """pystencils 2.0 code-generation options: OpenMP threads and AVX-512 intrinsics."""
+    """pystencils 2.0 code-generation options: OpenMP threads and AVX-512 intrinsics (and the
+    compiler's stable include flags, stable_includes)."""
     import pystencils as ps
+    stable_includes()
     cfg = ps.CreateKernelConfig(target=ps.Target.X86_AVX512 if avx512 else ps.Target.CPU)
     if threads > 1:
         cfg.cpu.openmp.enable = True
@@ -74,8 +83,67 @@ def kernel_config(threads: int = 1, avx512: bool = False):
     return cfg
 
 
+_INCLUDES: dict = {}  # a package's include folder -> its copy under the user cache (this process)
+
+
+def _stable_dir(path: str) -> str:
+    """The copy of the include folder `path` (inside an installed package) kept under the user
+    cache, named by the package and its version (same version, same headers); `path` itself
+    where it is not inside site-packages or the copy cannot be made."""
+    import os
+    import shutil
+    import tempfile
+    from importlib import metadata
+    from pathlib import Path
+    if path in _INCLUDES:
+        return _INCLUDES[path]
+    out = path
+    parts = Path(path).parts
+    if "site-packages" in parts:
+        package = parts[parts.index("site-packages") + 1]
+        try:
+            version = metadata.version(package)
+            root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "partival" / "include"
+            dest = root / f"{package}-{version}" / Path(*parts[parts.index("site-packages") + 2:])
+            if not dest.is_dir():
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=".tmp-"))
+                shutil.copytree(path, tmp / "d")
+                try:
+                    os.replace(tmp / "d", dest)  # atomic: another process may have made it meanwhile
+                except OSError:
+                    pass
+                shutil.rmtree(tmp, ignore_errors=True)
+            out = str(dest) if dest.is_dir() else path
+        except (OSError, metadata.PackageNotFoundError):
+            out = path
+    _INCLUDES[path] = out
+    return out
+
+
+def stable_includes() -> None:
+    """Make pystencils' -I flags name the version-keyed copies of its and numpy's headers
+    (_stable_dir) in this process, so that its compiled-module cache answers across checkouts.
+    Idempotent; the compiled code is the same (the same headers)."""
+    from pystencils.jit.cpu.compiler_info import CompilerInfo
+    todo, classes = [CompilerInfo], []
+    while todo:  # every compiler class that spells its own include flags (gcc and clang share one)
+        cls = todo.pop()
+        todo += cls.__subclasses__()
+        if "include_flags" in vars(cls) and not getattr(cls.include_flags, "__isabstractmethod__", False):
+            classes.append(cls)
+    for cls in classes:
+        flags = cls.include_flags
+        if not getattr(flags, "partival_stable", False):
+            def stable(self, include_dirs, _flags=flags):
+                return _flags(self, [_stable_dir(d) for d in include_dirs])
+            stable.partival_stable = True
+            cls.include_flags = stable
+
+
 def build_step(spec, config=None):
     """A lbmpy LatticeBoltzmannStep for `spec` (call inside the child)."""
+    stable_includes()
     from lbmpy import ForceModel, LBMConfig, LBStencil, Method, Stencil
     from lbmpy.boundaries import UBB, NoSlip
     from lbmpy.lbstep import LatticeBoltzmannStep
