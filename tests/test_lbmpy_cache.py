@@ -39,3 +39,26 @@ def test_two_checkouts_give_the_compiler_the_same_include_flags(tmp_path, monkey
     from pystencils.jit.cpu.compiler_info import CompilerInfo
     flags = CompilerInfo.get_default().include_flags([here, sys.prefix + "/include"])
     assert flags == [f"-I{a}", f"-I{sys.prefix}/include"], flags
+
+
+def _build_and_count(spec) -> int:
+    """In a child: build the step, return how many compiled modules the (redirected) cache holds."""
+    import glob
+    import os
+
+    from partival.validate.adapters import lbmpy_engine as L
+    L.build_step(spec)
+    return len(glob.glob(os.path.join(os.environ["XDG_CACHE_HOME"], "pystencils", "cpujit", "*.so")))
+
+
+def test_the_same_step_in_another_process_compiles_nothing(tmp_path, monkeypatch):
+    from partival.validate import cases
+    from partival.validate.adapters import lbmpy_engine as L
+    from partival.validate.adapters.child import run_isolated
+    spec = L.spec_of(cases.load("lbm.taylor_green", {"geometry.dx": 0.125}))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    counts = []
+    for seed in ("1", "2"):  # fresh children: other hash salts, other memory addresses
+        monkeypatch.setenv("PYTHONHASHSEED", seed)
+        counts.append(run_isolated(_build_and_count, spec, timeout=300))
+    assert counts[0] > 0 and counts[1] == counts[0], counts

@@ -25,8 +25,10 @@ pystencils keeps each compiled module in its user cache (~/.cache/pystencils/cpu
 of the C code and of the compiler's command line, whose -I flags name the headers of pystencils
 and numpy inside this checkout's .venv: every new checkout missed the cache and ran gcc again on
 every kernel (84 modules, ~110 s of one core, in a fresh clone's report). `stable_includes` points
-those flags at a copy of the same headers kept per package version under ~/.cache/partival, so a
-kernel compiled once on a machine is found again from any checkout (docs/scale.md).
+those flags at a copy of the same headers kept per package version under ~/.cache/partival, and
+has the wrapper list the fields in name order (pystencils wrote them in the order of a set whose
+hashes follow memory addresses, so each process wrote other C for the same kernel), so a kernel
+compiled once on a machine is found again from any checkout and process (docs/scale.md).
 """
 from __future__ import annotations
 
@@ -121,10 +123,41 @@ def _stable_dir(path: str) -> str:
     return out
 
 
+class _SortedFields:
+    """A kernel seen through: its fields in name order (pystencils iterates a set of them)."""
+
+    def __init__(self, kernel):
+        self._kernel = kernel
+
+    def __getattr__(self, name):
+        return getattr(self._kernel, name)
+
+    def get_fields(self):
+        return sorted(self._kernel.get_fields(), key=lambda f: (f.name, str(f)))
+
+
+def _sorted_params(handle):
+    """pystencils' wrapper writer `handle` (DefaultExtensionModuleBuilder._handle_params) on the
+    kernel's fields in name order: it wrote the fields' shape checks in the order of a set of
+    Field objects, whose hashes include their data type's (an object hash: a memory address), so
+    the same kernel came out as other C from process to process and missed the module cache.
+    Only the order of independent checks changes; the kernel is the same."""
+    def wrapped(self, kernel):
+        return handle(self, _SortedFields(kernel))
+    wrapped.partival_stable = True
+    return wrapped
+
+
 def stable_includes() -> None:
     """Make pystencils' -I flags name the version-keyed copies of its and numpy's headers
-    (_stable_dir) in this process, so that its compiled-module cache answers across checkouts.
-    Idempotent; the compiled code is the same (the same headers)."""
+    (_stable_dir) and its wrapper code list the fields in name order (_sorted_params) in this
+    process, so that its compiled-module cache answers across checkouts and processes.
+    Idempotent; the compiled code is the same (the same headers, the same checks)."""
+    from pystencils.jit.cpu import default_module_builder as dmb
+    builder = getattr(dmb, "DefaultExtensionModuleBuilder", None)
+    handle = getattr(builder, "_handle_params", None)
+    if handle is not None and not getattr(handle, "partival_stable", False):
+        builder._handle_params = _sorted_params(handle)
     from pystencils.jit.cpu.compiler_info import CompilerInfo
     todo, classes = [CompilerInfo], []
     while todo:  # every compiler class that spells its own include flags (gcc and clang share one)
