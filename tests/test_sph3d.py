@@ -249,6 +249,17 @@ def test_3d_benchmark_runs_in_quick_mode():
     assert all(np.isfinite(r["scaling_exponent"]) for r in out["rows"] if r["size"] == out["rows"][-1]["size"])
 
 
+def test_the_large_3d_benchmark_runs_at_given_sizes(monkeypatch):
+    """large() (the 1e5 and 1e6 measurement docs/sph.md quotes) at the quick sizes: the same harness, a
+    row per engine and size, the scaling exponent on the larger (no time asserted)."""
+    from partival.validate.benchmarks import sph3d
+    monkeypatch.setattr(sph3d, "LARGE", sph3d.QUICK)
+    rows = sph3d.large(repeats=1)
+    assert sorted({r["particles"] for r in rows}) == [8 ** 3, 12 ** 3]
+    assert rows[0]["engine"].startswith("reference")
+    assert all(np.isfinite(r["scaling_exponent"]) for r in rows if r["particles"] == 12 ** 3)
+
+
 def test_3d_dam_break_onto_an_obstacle_keeps_the_fluid_out_of_it():
     """A coarse SPHERIC-like 3D dam break: the block at the tank's far end (fluid_x), a box obstacle on the
     floor in its path; over 0.5 s the surge reaches the obstacle and no fluid particle enters it or leaves the

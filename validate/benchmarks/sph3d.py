@@ -24,6 +24,26 @@ FULL = ((22, 10), (46, 10))  # 10648 and 97336 fluid particles (plus 2.5e4 and 1
 QUICK = ((8, 20), (12, 20))  # 512 and 1728 (20 steps: the run less a one-step run stays well above the noise)
 
 
+LARGE = ((46, 10), (100, 10))  # 97336 and 1e6 fluid particles (2e5 and 1.9e6 with the walls)
+
+
+def large(repeats: int = 2) -> list[dict]:
+    """The rows of the benchmark at ~1e5 and 1e6 fluid particles (LARGE), reference against LAMMPS
+    serial, the same harness and scaling fit; about 3 minutes on this machine, so not in the
+    report (docs/sph.md)."""
+    from partival.validate.adapters import lammps_core
+    notes = []
+    engines = [("reference (numba, 3D binned pair loops)", lambda s, k: _reference(s, k, scene))]
+    if lammps_core.available() is None:
+        engines.append(("LAMMPS sph/taitwater 3D (serial, 1 rank)", _lammps))
+    try:
+        rows = _sizes(engines, LARGE, repeats, notes, build=scene)
+    finally:
+        discard(CHILD)
+    scaling(rows, engines)
+    return rows
+
+
 def scene(n, steps):
     """The 3D dam break at dx = a/n, `steps` steps at the pre-flight dt."""
     s = cases.load("sph.dam_break").override({"geometry.dimension": 3, "geometry.dx": 1.0 / n, "geometry.width": 3.0,
@@ -63,6 +83,6 @@ def sph_dam_break_3d(quick: bool = False) -> dict:
               "the engines differ in kernel and walls (LAMMPS: Lucy, fixed walls; the reference: cubic spline, "
               "dummy walls), with the same particles and neighbours within the same support: the same dam break, "
               "not the same arithmetic",
-              "1e6 particles: not measured (about 2e6 particles with the walls, ~3 GB of pair lists and minutes a "
-              "repeat per engine: beyond the report's time budget)"]
+              "1e6 particles: outside the report's time budget (about 3 minutes with the 1e5 size: large() runs "
+              "them); docs/sph.md gives its measurement (2026-12-25: reference / LAMMPS 2.20 wall, 1.90 CPU)"]
     return {"columns": COLUMNS, "rows": rows, "notes": notes}
