@@ -47,10 +47,13 @@ _BOOT = ("import os, pickle, sys\n"
 
 def _start_env() -> dict:
     """The environment a child starts with: this process's, with string hashing unsalted unless
-    PYTHONHASHSEED is set. Set order follows the salt, and pystencils writes a kernel's wrapper
-    (its fields' shape checks) in set order: every new lbmpy child wrote other C for the same
-    kernel, so its compiled-module cache (keyed by a hash of the code) never answered and gcc ran
-    on every build, 3-6 s of a 5-13 s lbmpy step (lbm.duct's D3Q19 TRT, 2026-12-24)."""
+    PYTHONHASHSEED is set, so that what a child generates in set order is the same in every child.
+    Added for pystencils, which wrote a kernel's wrapper (its fields' shape checks) in set order, so
+    that every new lbmpy child wrote other C for the same kernel and its compiled-module cache never
+    answered (gcc on every build, 3-6 s of a 5-13 s lbmpy step, 2026-12-24). Most of that order
+    followed memory addresses, not the salt: lbmpy_engine.stable_includes now has the fields
+    written in name order, after which hash seeds 1, 2 and 3 built lbm.duct's and lbm.poiseuille's
+    steps into the same modules (2026-12-25); the fixed seed stays for what else is ordered by it."""
     return dict(os.environ, PYTHONHASHSEED=os.environ.get("PYTHONHASHSEED", "0"))
 
 

@@ -102,11 +102,12 @@ def _stable_dir(path: str) -> str:
     out = path
     parts = Path(path).parts
     if "site-packages" in parts:
-        package = parts[parts.index("site-packages") + 1]
+        i = parts.index("site-packages")
+        package = parts[i + 1]
         try:
             version = metadata.version(package)
             root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "partival" / "include"
-            dest = root / f"{package}-{version}" / Path(*parts[parts.index("site-packages") + 2:])
+            dest = root / f"{package}-{version}" / Path(*parts[i + 2:])
             if not dest.is_dir():
                 dest.parent.mkdir(parents=True, exist_ok=True)
                 tmp = Path(tempfile.mkdtemp(dir=dest.parent, prefix=".tmp-"))

@@ -29,17 +29,28 @@ LARGE = ((46, 10), (100, 10))  # 97336 and 1e6 fluid particles (2e5 and 1.9e6 wi
 
 def large(repeats: int = 2) -> list[dict]:
     """The rows of the benchmark at ~1e5 and 1e6 fluid particles (LARGE), reference against LAMMPS
-    serial, the same harness and scaling fit; about 3 minutes on this machine, so not in the
-    report (docs/sph.md)."""
+    serial, the same harness and scaling fit (_rows); about 3 minutes on this machine, so not in
+    the report (docs/sph.md)."""
+    return _rows(LARGE, repeats, [])
+
+
+def _rows(sizes, repeats, notes) -> list[dict]:
+    """The reference and (where it loads) LAMMPS at `sizes`, interleaved (sph._sizes), the
+    reference's own ratios 1, the scaling exponent on the larger size; an absent LAMMPS in notes."""
     from partival.validate.adapters import lammps_core
-    notes = []
     engines = [("reference (numba, 3D binned pair loops)", lambda s, k: _reference(s, k, scene))]
-    if lammps_core.available() is None:
+    reason = lammps_core.available()
+    if reason is None:
         engines.append(("LAMMPS sph/taitwater 3D (serial, 1 rank)", _lammps))
+    else:
+        notes.append(f"LAMMPS n/a: {reason}")
     try:
-        rows = _sizes(engines, LARGE, repeats, notes, build=scene)
+        rows = _sizes(engines, sizes, repeats, notes, build=scene)
     finally:
         discard(CHILD)
+    for r in rows:  # the reference's own row
+        if r["reference_over_this"] is None:
+            r["reference_over_this"] = r["cpu_reference_over_this"] = 1.0
     scaling(rows, engines)
     return rows
 
@@ -55,24 +66,10 @@ def scene(n, steps):
 @benchmark("sph_dam_break_3d", "SPH 3D dam break: particle-steps per second at 1e4 and 1e5 particles "
            "(reference against LAMMPS serial)")
 def sph_dam_break_3d(quick: bool = False) -> dict:
-    from partival.validate.adapters import lammps_core
     sizes = QUICK if quick else FULL
     repeats = 1 if quick else 2
     notes = []
-    engines = [("reference (numba, 3D binned pair loops)", lambda s, k: _reference(s, k, scene))]
-    reason = lammps_core.available()
-    if reason is None:
-        engines.append(("LAMMPS sph/taitwater 3D (serial, 1 rank)", _lammps))
-    else:
-        notes.append(f"LAMMPS n/a: {reason}")
-    try:
-        rows = _sizes(engines, sizes, repeats, notes, build=scene)
-    finally:
-        discard(CHILD)
-    for r in rows:  # the reference's own row
-        if r["reference_over_this"] is None:
-            r["reference_over_this"] = r["cpu_reference_over_this"] = 1.0
-    scaling(rows, engines)
+    rows = _rows(sizes, repeats, notes)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     notes += [f"{'quick' if quick else 'full'} mode: dx = a/n for n in {[n for n, _ in sizes]}, {[st for _, st in sizes]} "
               f"steps at the pre-flight dt, median of {repeats} interleaved repeats after a warm-up round",
