@@ -2,3 +2,7 @@
 
 Each module registers its method and effect models with `partival.reference.effects` on import.
 """
+
+from .jitlock import install as _install_jitlock
+
+_install_jitlock()  # before any kernel module imports numba (partival.reference.jitlock)
