@@ -243,7 +243,7 @@ class BitEngine:
         self.solid, self.moving = B.pack_mask(system.solid), B.pack_mask(system.moving)
         self.offs, self.dxs = B.pull_layout(lat, ny)
         # rows the flat vectorised loop may take: no solid site, and no moving one if it drives
-        special = (system.solid | (system.moving & bool(system.wall_digits))).any(1)
+        special = system.solid.any(1) | (bool(system.wall_digits) & system.moving.any(1))  # no (ny, nx) temporaries
         self.work = B.work_list(special, self.nblk, self.a.shape[2] - 2)
         self.chir = 0 if system.chirality == "random" else 1
         if blocking == "auto":

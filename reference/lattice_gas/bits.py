@@ -44,12 +44,15 @@ def kernels():
 
 def pack(cells: np.ndarray, nbits: int) -> np.ndarray:
     """(ny, nx) uint8 states -> (nbits, ny, nx // 64) uint64 planes (bit i mod 64 of word
-    i // 64 = link k of site i), one plane at a time: about 2 bytes a site of scratch."""
+    i // 64 = link k of site i), one plane at a time into one scratch byte a site (packbits
+    packs any nonzero byte as a 1; fresh temporaries of a shift and a mask per plane cost more in
+    first-touch page faults than the packing: 1.7 s for one plane of 16384^2 sites)."""
     ny, nx = cells.shape
     out = np.empty((nbits, ny, nx // 64), np.uint64)
+    scratch = np.empty_like(cells, np.uint8)
     for k in range(nbits):
-        bits = (cells >> np.uint8(k)) & np.uint8(1)
-        out[k] = np.packbits(bits, axis=-1, bitorder="little").view("<u8")
+        np.bitwise_and(cells, np.uint8(1 << k), out=scratch)
+        out[k] = np.packbits(scratch, axis=-1, bitorder="little").view("<u8")
     return out
 
 
@@ -63,8 +66,9 @@ def unpack(planes: np.ndarray) -> np.ndarray:
 
 
 def pack_mask(mask: np.ndarray) -> np.ndarray:
-    """(ny, nx) bool -> (ny, nx // 64) uint64."""
-    return pack(mask.astype(np.uint8), 1)[0]
+    """(ny, nx) bool -> (ny, nx // 64) uint64, as pack's one plane (packbits takes the booleans
+    themselves: no uint8 copy)."""
+    return np.packbits(np.asarray(mask, bool), axis=-1, bitorder="little").view("<u8")
 
 
 # --- storage: blocks of rows, ghost rows and ghost words ----------------------------------------

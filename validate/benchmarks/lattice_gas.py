@@ -92,11 +92,20 @@ def _bit_row(model, n, th, eng, steps, repeats, **extra):
                 bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, **extra)
 
 
+def soup(system, rng):
+    """A random state, each link occupied with probability 1/4 (as measure_large's planes), (ny,
+    nx) uint8. The kernels are branch-free, so a rate does not depend on the state; the cases'
+    shear-wave start (initial_cells) took ~3 s at 4096^2, most of this benchmark's set-up."""
+    shape, bits = system.shape, np.uint8((1 << system.lat.nbits) - 1)
+    c = rng.integers(0, 256, shape, dtype=np.uint8) & rng.integers(0, 256, shape, dtype=np.uint8)
+    return np.where(system.solid, 0, c & bits).astype(np.uint8)
+
+
 def measure(model, n, threads, quick):
     """Rows for one model and size: LUT (1 thread) and bit-sliced at each thread count."""
     sc = _scene(model, n)
     sys_ = lg.System(sc)
-    cells = lg.initial_cells(sc, sys_, np.random.default_rng(0))
+    cells = soup(sys_, np.random.default_rng(0))
     sites = n * n
     rows = []
     lut = lg.LutEngine(sys_, cells.copy(), seed=7)
@@ -109,16 +118,16 @@ def measure(model, n, threads, quick):
     ref = lg.LutEngine(sys_, cells.copy(), seed=7)
     ref.advance(0, 3)
     for th in threads:
-        check = lg.BitEngine(sys_, cells.copy(), 7, th)
-        check.advance(0, 3)
-        same = bool(np.array_equal(check.state(), ref.state()))
+        eng = lg.BitEngine(sys_, cells.copy(), 7, th)  # checked, then timed on from there
+        eng.advance(0, 3)
+        same = bool(np.array_equal(eng.state(), ref.state()))
         assert same, f"bit-sliced ({th} threads) differs from the look-up table at {model} {n}^2"
         steps = max(4, int((2e8 if quick else REPEAT) / sites))
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
-        cmed = _rate(lg.BitEngine(sys_, cells.copy(), 7, th), steps, 3, th, counts)[0]
-        rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, cells.copy(), 7, th), steps,
-                             3 if quick else 5, with_counts_per_s=sites * steps / cmed, identical=same))
+        cmed = _rate(eng, steps, 3, th, counts)[0]
+        rows.append(_bit_row(model, n, th, eng, steps, 3 if quick else 5,
+                             with_counts_per_s=sites * steps / cmed, identical=same))
     return rows
 
 
