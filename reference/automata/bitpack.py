@@ -126,7 +126,7 @@ def pack(cells: np.ndarray) -> np.ndarray:
     column b nw + k, and the two ghost words."""
     ny, nx = cells.shape
     nw = nx // 64
-    by = np.packbits(cells.astype(np.uint8).reshape(ny, 64, nw).transpose(0, 2, 1), axis=2,
+    by = np.packbits(np.asarray(cells, np.uint8).reshape(ny, 64, nw).transpose(0, 2, 1), axis=2,
                      bitorder="little")  # (ny, nw, 8): word k's bits b = columns b nw + k
     words = np.empty((ny, nw + 2), np.uint64)
     words[:, 1:nw + 1] = np.ascontiguousarray(by).view("<u8").reshape(ny, nw)

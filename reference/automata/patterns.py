@@ -127,8 +127,15 @@ def named(name: str) -> np.ndarray:
 
 
 def soup(shape, density: float, rng) -> np.ndarray:
-    """(ny, nx) uint8, each cell live with probability `density`."""
-    return (rng.random(shape) < density).astype(np.uint8)
+    """(ny, nx) uint8, each cell live with probability `density` (uniform draws in row order, a
+    block of rows at a time: the same cells as one draw of the whole shape, without its float64
+    temporary, 2 GiB at 16384^2)."""
+    out = np.empty(shape, np.uint8)
+    rows = out.reshape(shape[0], -1)
+    step = max(1, (1 << 22) // max(1, rows.shape[1]))
+    for j in range(0, rows.shape[0], step):
+        np.less(rng.random((min(step, rows.shape[0] - j), rows.shape[1])), density, out=rows[j:j + step])
+    return out
 
 
 def all_states(ny: int, nx: int) -> np.ndarray:
