@@ -192,3 +192,23 @@ def test_a_group_waits_for_its_first_task_while_other_work_runs():
     rest = sorted(group)[1:]
     assert any(a < b0 for (a, _, _), (_, b0, _) in zip(rest[1:], rest))  # then side by side
     assert len(alone[0].get()) == 3
+
+
+def whose(x):
+    return os.getpid()
+
+
+def test_timed_work_runs_in_one_process_of_its_own():
+    """The session's timed phases (one task at a time) run in one worker process, so that a
+    work-precision series warms up once: a process pool handed consecutive timed tasks to its
+    two workers in turns (measured in a report), and each paid the series' warm-up. The parallel
+    phases still use every worker."""
+    from partival.validate.session import Session
+
+    with Session(jobs=2) as s:
+        timed = [o.get() for o in s.drive([plan(whose, range(6))], timing=True)][0]
+        parallel = [o.get() for o in s.drive([plan(square, range(40))])][0]
+        pids = {o.get()[0] for o in s.drive([plan(whose, range(1))] * 1)}
+    assert len(set(timed)) == 1
+    assert parallel == [x * x for x in range(40)]
+    assert pids and set(timed).isdisjoint(pids)  # not one of the pool's workers

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from partival.reference.schema import SceneError
 from . import cache
-from .execute import drive, make_pool
+from .execute import Local, drive, make_pool
 
 
 def _cores() -> int:
@@ -65,6 +65,7 @@ class Session:
         if force and self.traj_dir is not None:  # kept runs answer only if this run made them
             self.env["PARTIVAL_TRAJECTORIES_SINCE"] = repr(time.time())
         self.pool = make_pool(jobs, scheduler, isolate=timeout is not None)
+        self._timed_pool = None
         self.tasks = 0
 
     @property
@@ -83,10 +84,25 @@ class Session:
         env = dict(self.env)
         if self.traj_dir is not None:
             env["PARTIVAL_TRAJECTORIES"] = str(self.traj_dir)
-        return drive(plans, self.pool, self.cache, self.timeout, 1 if timing else None, env=env, **kw)
+        pool = self._timed() if timing else self.pool
+        return drive(plans, pool, self.cache, self.timeout, 1 if timing else None, env=env, **kw)
+
+    def _timed(self):
+        """The pool of the one-at-a-time work: a worker process of its own where the local pool has
+        several. A process pool hands each task to whichever idle worker takes it first, and the
+        report's timed points went to its two workers in strict turns, so every work-precision
+        series paid its warm-up (a whole run of its cheapest point) in both; one process warms each
+        series once. Its first task pays the imports (~1 s), as a fresh worker's does."""
+        if not isinstance(self.pool, Local) or self.pool.workers < 2:
+            return self.pool
+        if self._timed_pool is None:
+            self._timed_pool = Local(1)
+        return self._timed_pool
 
     def close(self):
         self.pool.shutdown()
+        if self._timed_pool is not None:
+            self._timed_pool.shutdown()
         if self.traj_dir is not None:
             cache.prune_trajectories(self.traj_dir)
 
@@ -98,3 +114,5 @@ class Session:
             self.close()
         else:
             self.pool.kill()
+            if self._timed_pool is not None:
+                self._timed_pool.kill()
