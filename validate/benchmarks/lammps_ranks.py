@@ -52,7 +52,7 @@ def lammps_ranks(quick: bool):
             if why:
                 notes.append(f"{cid}: n/a ({why})")
                 continue
-            repeats = 1 if quick else 3
+            repeats = 1 if quick else 2  # an information row (the speedup of LAMMPS's own ranks)
             t1, a = _run(scene, 1, repeats)
             t2, b = _run(scene, 2, repeats)
             diff = float(np.abs(a.x - b.x).max() / max(np.abs(a.x).max(), 1e-300))

@@ -47,17 +47,32 @@ def _median_time(fn, repeats):
     return float(np.median(walls))
 
 
+_BW = {}  # the bandwidth kernels, compiled once a process (each call compiled them again: ~0.25 s)
+
+
+def _bandwidth_kernels() -> dict:
+    if not _BW:
+        import numba as nb
+
+        import partival.reference.lbm.kernels  # noqa: F401  (sets the threading layer first)
+
+        @nb.njit(parallel=True, cache=True)
+        def triad(a, b, c, s):
+            for i in nb.prange(a.size):
+                a[i] = b[i] + s * c[i]
+
+        @nb.njit(parallel=True, cache=True)
+        def update(a, b, c, s):
+            for i in nb.prange(a.size):
+                a[i] = a[i] + s * b[i] + c[i]
+        _BW.update(triad=triad, update=update)
+    return _BW
+
+
 def triad_bandwidth(threads: int, n: int, repeats: int = 5) -> float:
     """STREAM-triad bandwidth (B/s) on `threads` numba threads, arrays of n doubles."""
     import numba as nb
-
-    import partival.reference.lbm.kernels  # noqa: F401  (sets the threading layer first)
-
-    @nb.njit(parallel=True, cache=False)
-    def triad(a, b, c, s):
-        for i in nb.prange(a.size):
-            a[i] = b[i] + s * c[i]
-
+    triad = _bandwidth_kernels()["triad"]
     a, b, c = np.zeros(n), np.ones(n), np.full(n, 2.0)
     nb.set_num_threads(threads)
     t = _median_time(lambda: triad(a, b, c, 3.0), repeats)
@@ -70,14 +85,7 @@ def inplace_bandwidth(threads: int, n: int, repeats: int = 5) -> float:
     triad's store to a does: 24 B counted, 32 B moved). The bound of a pattern that writes only
     what it read, as the AA pattern does."""
     import numba as nb
-
-    import partival.reference.lbm.kernels  # noqa: F401  (sets the threading layer first)
-
-    @nb.njit(parallel=True, cache=False)
-    def update(a, b, c, s):
-        for i in nb.prange(a.size):
-            a[i] = a[i] + s * b[i] + c[i]
-
+    update = _bandwidth_kernels()["update"]
     a, b, c = np.zeros(n), np.ones(n), np.zeros(n)
     nb.set_num_threads(threads)
     t = _median_time(lambda: update(a, b, c, 1e-3), repeats)
@@ -262,7 +270,7 @@ def mlups(quick: bool) -> dict:
     cores = min(2, os.cpu_count() or 1)
     if quick:  # the short mode: one thread
         return measure([128], [1], 1, rounds=1, quick=True)
-    return measure([256, 1024], sorted({1, cores}), 3, rounds=2)
+    return measure([256, 1024], sorted({1, cores}), 2, rounds=2)  # 4 timed calls a variant, as lbm3d_mlups
 
 
 VARIANTS = ("numba-AA", "numba-periodic", "numba-periodic, unpadded", "numba-general", "numpy")

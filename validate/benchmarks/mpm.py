@@ -113,7 +113,7 @@ def _scene_row(name, key, repeats, reason, notes) -> dict:
 def mpm_throughput(quick: bool = False) -> dict:
     from partival.validate.adapters import taichi_mpm
     from partival.validate.adapters.child import discard
-    repeats = 1 if quick else 5
+    repeats = 1 if quick else 3  # interleaved rounds; the ratio (1.7-2.4 in every report) is far from 1
     steps = 10 if quick else 50
     scenes = [("elastic block (neo-Hookean, MLS)", ("block", 1 / 80 if quick else 1 / 320, steps)),
               ("dam break (Tait fluid, MLS)", ("dam", 1 / 15 if quick else 1 / 40, steps))]
