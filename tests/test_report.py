@@ -232,3 +232,21 @@ def test_a_benchmarks_compilation_runs_untimed_beside_the_checks_unless_the_stor
     task = bench_task("lattice_gas", False, s)
     s.cache.keep(task, dict(ok=True, value={}, wall_s=1.0))
     assert warm_labels(s) == []
+
+
+def test_the_timing_option_reaches_the_phases_and_the_pages(tmp_path, monkeypatch):
+    """--timing beside runs the timed work beside the checks and the pages say so (a local name
+    once shadowed the option: every report then ran 'alone' and failed writing its notes)."""
+    import partival.validate.report as R
+    seen = []
+    real = R.run_phases
+
+    def spy(session, phases, beside):
+        seen.append(beside)
+        return real(session, phases, beside)
+    monkeypatch.setattr(R, "run_phases", spy)
+    out = tmp_path / "rep"
+    assert build(out=out, quick=True, only=["mass_spring.harmonic"], store=Store(tmp_path / "runs"),
+                 jobs=2, timing="beside") == 0
+    assert seen == [True]
+    assert "on a worker kept for them" in (out / "index.html").read_text()

@@ -139,10 +139,10 @@ def build(out=None, quick=False, only=None, store: Store | None = None, jobs: in
                  trajectories=True) as session:
         from . import cost as cost_pages  # timed one at a time too, cached like the rest
         cost_rows = []
-        timing = _timing(session, scenes, timed, names, quick, bench)
-        # the benchmarks' compilation (timing[0]) before the cases: last, its longest task (the
+        later = _timing(session, scenes, timed, names, quick, bench)
+        # the benchmarks' compilation (later[0]) before the cases: last, its longest task (the
         # lattice gases' threaded and blocked sweeps, ~50 s of one worker) was the parallel phase's tail
-        phases = timing[:1] + [_correctness(session, ids, scenes, done, out, quick)] + timing[1:]
+        phases = later[:1] + [_correctness(session, ids, scenes, done, out, quick)] + later[1:]
         if not only:
             phases.insert(2, cost_pages.judge_phase(quick, session))  # untimed: in the parallel part
             phases.append(cost_pages.phase(quick, store, session, cost_rows))
