@@ -13,7 +13,7 @@ from partival import reference
 ROOT = Path(__file__).resolve().parents[1]
 LINT = Path(sys.executable).with_name("lint-imports")
 # what a judge may import of reference: the scene, the trajectory, the shared theory
-ALLOWED = {"schema", "scene", "effects", "trajectory", "theory"}
+ALLOWED = {"schema", "scene", "effects", "trajectory", "theory", "jitlock"}  # jitlock: partival.reference imports it
 
 
 def _lint(config: Path):
