@@ -9,8 +9,9 @@ compiles) runs under an exclusive file lock beside the kernel's cache index, one
 function and closure contents (numba keys a closure's compiled variants by them, so the SPH
 loops built per model combination do not wait for each other). The second process's look into
 the cache then finds what the first wrote. Kernels without a disk cache, and signatures already
-compiled in this process, take no lock. Installed on import of partival.reference (before any
-kernel module imports numba: the patch waits for numba.core.dispatcher's import).
+compiled in this process, take no lock, and so do the kernels of any module outside partival (a
+user's own, in a process that imports partival). Installed on import of partival.reference
+(before any kernel module imports numba: the patch waits for numba.core.dispatcher's import).
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import sys
 import threading
 
 _TARGET = "numba.core.dispatcher"
+SCOPE = ("partival.",)  # the modules whose kernels take the lock
 _HELD = threading.local()  # lock files this thread holds (a compile nested in a compile)
 
 
@@ -29,6 +31,8 @@ def _lock_path(disp, sig) -> str | None:
     """The lock file of this function and closure, beside numba's index of its cache; None where
     the function has no disk cache or the signature is compiled in this process already."""
     from numba.core import sigutils
+    if not (getattr(disp.py_func, "__module__", None) or "").startswith(SCOPE):
+        return None  # a user's own kernels compile as numba compiles them
     index = getattr(getattr(getattr(disp, "_cache", None), "_cache_file", None), "_index_path", None)
     if index is None or not disp._can_compile:
         return None

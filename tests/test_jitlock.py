@@ -7,7 +7,8 @@ import time
 SCRIPT = """
 import os, sys, time
 if os.environ.get("WITH_LOCK"):
-    import partival.reference
+    import partival.reference.jitlock as J
+    J.SCOPE = (os.environ["SCOPE"],)  # this test's kernel module in place of partival's
 from numba.core import event
 if os.environ.get("SLOW"):  # the first process takes its time compiling (inside the lock)
     class Slow(event.Listener):
@@ -32,12 +33,12 @@ def f(x):
 """
 
 
-def _race(tmp_path, lock: bool):
+def _race(tmp_path, lock: bool, scope: str = "kernel_under_test"):
     (tmp_path / "kernel_under_test.py").write_text(KERNEL)
     (tmp_path / "race.py").write_text(SCRIPT)
     env = dict(PYTHONPATH=str(tmp_path), PATH="/usr/bin:/bin", NUMBA_CACHE_DIR=str(tmp_path / "nb"))
     if lock:
-        env["WITH_LOCK"] = "1"
+        env.update(WITH_LOCK="1", SCOPE=scope)
     first = subprocess.Popen([sys.executable, "race.py"], cwd=tmp_path, env=dict(env, SLOW="2"),
                              stdout=subprocess.PIPE, text=True)
     t0 = time.monotonic()
@@ -60,4 +61,11 @@ def test_the_second_process_loads_what_the_first_compiled(tmp_path):
 def test_without_the_lock_both_compile(tmp_path):
     """The race the lock removes is real (so the test above tests the lock, not the timing)."""
     first, second = _race(tmp_path, lock=False)
+    assert first == ["0", "1"] and second == ["0", "1"]
+
+
+def test_a_kernel_outside_partival_compiles_as_numba_does(tmp_path):
+    """A user's own kernel in a process that imports partival takes no lock (the scope here is
+    partival's own modules, as by default)."""
+    first, second = _race(tmp_path, lock=True, scope="partival.")
     assert first == ["0", "1"] and second == ["0", "1"]
