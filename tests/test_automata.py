@@ -2,7 +2,6 @@
 the bit-packed one, the HPP correspondence with partival.reference.lattice_gas, reversibility, the
 billiard-ball walls, bad input. The cases (cases/automata/) check the published values and the
 peers."""
-import os
 import shutil
 
 import numpy as np
@@ -102,11 +101,15 @@ def test_bitpacked_equals_lut_on_a_torus(rule):
                 assert np.array_equal(fast.state()[0], ref), f"{rule}, {threads} threads, generation {g}"
 
 
-@pytest.mark.parametrize("ny, nx", [(23, 64), (17, 128), (40, 192), (9, 64), (300, 256), (3, 64), (1, 128)])
+@pytest.mark.parametrize("ny, nx", [(23, 64), (17, 128), (40, 192), (9, 64), (300, 256), (3, 64), (1, 128),
+                                    (7, 512), (1, 512), (70, 1024), (10, 1536), (131, 2048), (5, 2560)])
 def test_life_kernel_equals_the_general_rule_kernel(ny, nx):
-    """The B3/S23 kernel (groups of four rows, the 8-sum mod 8) equals the general born/keep-mask
-    kernel, itself equal to the table, for one-word rows, heights not a multiple of four (the
-    rows left over go one at a time), fewer rows than a group, and 2 threads (bands of rows)."""
+    """The B3/S23 kernel equals the general born/keep-mask kernel, itself equal to the table:
+    the groups of four rows (nx not a multiple of 512) for one-word rows, heights not a multiple
+    of four (the rows left over go one at a time), fewer rows than a group; the sweep down the
+    rows in vectors of 8 words (nx a multiple of 512) for rows of 1, 2, 3, 4 and 5 vectors (one
+    strip, one of two, a strip of two and one of one, ...), heights below and across a sub-band
+    and not a multiple of the three-row unrolling; and 2 threads (bands of rows)."""
     born, keep, special = B.rule_masks({3}, {2, 3})
     assert special
     cells = P.soup((ny, nx), 0.4, np.random.default_rng(ny))
@@ -123,13 +126,14 @@ def test_life_kernel_equals_the_general_rule_kernel(ny, nx):
         assert np.array_equal(two, ref)
 
 
-@pytest.mark.parametrize("nx", [64, 128])
+@pytest.mark.parametrize("nx", [64, 128, 512, 1024, 1536])
 @pytest.mark.parametrize("special", [True, False])
 def test_row_ends_wrap_through_the_rotated_ghost_words(nx, special):
     """Column-strided words: column x is bit x // nw of data word x % nw, so the columns
     x = b nw - 1 | b nw (the torus seam nx - 1 | 0 for b = 0 or 64, and the row's middle for
     b = 32) meet only through the ghost words, the end words rotated by one bit (for nx = 64
-    both ghosts are the one word itself). Blinkers across the torus seam (two placements) and
+    both ghosts are the one word itself; from nx = 512 the vector sweep writes them from its
+    registers, the first vector's first word and the last one's last). Blinkers across the torus seam (two placements) and
     across the middle seam oscillate as on the table, keeping 3 cells; so do random cells in
     the two column pairs at the row's ends, for the B3/S23 kernel and the general one."""
     born, keep, _ = B.rule_masks({3}, {2, 3})
@@ -405,3 +409,23 @@ def test_temporal_blocking_equals_plain_generations(rule, threads):
         a, b = run(a, K.spare(a), 30, born, keep, special, *args, blocking=blocking)
         a, b = run(a, b, 23, born, keep, special, *args, blocking=blocking)
         assert np.array_equal(a, ref), f"states differ with blocking {blocking}"
+
+
+@pytest.mark.parametrize("ny, nx", [(9, 512), (70, 1024), (200, 1536), (67, 2048)])
+def test_vector_sweep_equals_the_row_groups_on_any_band_of_rows(ny, nx):
+    """kernels.band_life's sweep down the rows (nx a multiple of 512) writes exactly the rows
+    j0 <= j < j1 that the loop-vectorised row groups (band_rows) write, ghosts included, for bands
+    that start or end inside a sub-band (SUBBAND rows) or the three-row unrolling, that wrap at the
+    lattice's first and last rows, and leaves every other row as it was: the threads and the
+    temporal-blocking tiles run it on such bands."""
+    from partival.reference.automata import kernels as K
+
+    a = B.pack(P.soup((ny, nx), 0.5, np.random.default_rng(nx + ny)))
+    assert (a.shape[1] - 2) % 8 == 0
+    bands = {(0, ny), (1, ny - 1), (0, 1), (ny - 1, ny), (ny // 3, ny // 3 + 5), (2, min(ny, K.SUBBAND + 3))}
+    for j0, j1 in sorted(bands):
+        fast, rows = np.full_like(a, 7), np.full_like(a, 7)
+        K.band_life(a, fast, j0, j1)
+        K.band_rows(a, rows, j0, j1)
+        assert np.array_equal(fast, rows), (j0, j1)
+        assert (fast[:j0] == 7).all() and (fast[j1:] == 7).all(), (j0, j1)

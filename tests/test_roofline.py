@@ -45,7 +45,7 @@ def test_tighter_bound_is_named_and_fraction_at_most_one(copy_bw, ops):
 
 def test_every_kernel_has_an_operation_count():
     assert set(R.OPS) >= {"life", "fhp1", "hpp"}
-    assert R.OPS["life"] == 21.5  # the count in partival.reference.automata.kernels' docstring
+    assert R.OPS["life"] == 19  # the count in partival.reference.automata.kernels' docstring (band_life)
     assert all(v > 0 for v in R.OPS.values())
 
 

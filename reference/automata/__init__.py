@@ -120,7 +120,7 @@ class System:
     """The scene's rule, lattice and engine choice, every key checked (SceneError)."""
 
     def __init__(self, scene):
-        g, tm, ini, path = scene.geometry, scene.time, scene.initial, scene.path
+        g, tm, path = scene.geometry, scene.time, scene.path
         self.path = path
         self.terms = fx.build_terms(scene, {"path": path})
         if not self.terms:

@@ -13,19 +13,25 @@ writes its ghosts, so the next generation reads them. One-word rows (nx = 64) ar
 rule: both ghosts are the word itself, rotated. Periodic in both directions (the plane is
 the torus with an empty border, partival.reference.automata.plane).
 
-One generation (Life, B3/S23, band_life), for each group of four output rows j .. j + 3: one
-loop over the words reads the six rows j - 1 .. j + 4 (three loads each: the word and its two
-neighbours l, r) and forms per row t = l ^ r, c = l & r (the two-cell sum l + r = (t, c)) and
-from them the three-cell sum s = l + x + r = (t ^ x, c | (x & t)): 5 operations a row. An
-output row's eight neighbours are n = s(above) + s(below) + (t, c)(its own row), three 2-bit
-numbers added mod 8 by two full adders (n0 and carry k0; y = bit 1 parity, yc = its carry);
-n <= 8, so n in {2, 3} is (y ^ k0) & ~yc, and
+One generation of Life (B3/S23): per row t = l ^ r, c = l & r (the two-cell sum l + r = (t, c)
+of a word's neighbours l, r) and from them the three-cell sum s = l + x + r = (t ^ x, c | (x &
+t)): 5 operations a row. An output row's eight neighbours are n = s(above) + s(below) + (t,
+c)(its own row), three 2-bit numbers added mod 8 by two full adders (n0 and carry k0; y = bit 1
+parity, yc = its carry); n <= 8, so n in {2, 3} is (y ^ k0) & ~yc, and
   next = (n == 3) | (alive & n == 2) = (y ^ k0) & ~yc & (n0 | alive),
-14 operations (xor, and, or, and-not). Each row's sums serve the three output rows that need
-them, so a word costs (5 x 6 + 14 x 4) / 4 = 21.5 operations; no scratch arrays and one store a
-word. The loops have no branch and compile to AVX2 (four words an instruction). Threads
-(bitpack.run_threaded) run `band` on bands of rows without the GIL, a barrier between
-generations: no second, parallel compile.
+14 operations (xor, and, or, and-not); no scratch arrays and one store a word.
+
+band_life, where nw % 8 == 0 (nx a multiple of 512): down the rows, eight words a vector
+(partival.reference.automata.simd.u64x8), a strip of two vectors at a time over a sub-band of
+SUBBAND rows, the sums of the rows above, at and below the output row held in registers from
+row to row: each row loaded (3 vectors) and summed once, so a word costs 5 + 14 = 19
+operations; the ghosts written from the registers. Against the loop-vectorised groups of
+band_rows below (measured on the AMD EPYC of this project's machine, one thread, AVX-512):
+1024^2 1.5-1.9 against 0.6-0.7 words a cycle, 4096^2 (in L3) 1.1-1.25 against 0.8-0.95.
+band_rows (any nw): groups of four output rows, one loop over the words reading the six rows
+j - 1 .. j + 4, each row's sums serving the three output rows that need them, (5 x 6 + 14 x 4) / 4
+= 21.5 operations a word. Threads (bitpack.run_threaded) run `band` on bands of rows without
+the GIL, a barrier between generations: no second, parallel compile.
 
 Any other outer-totalistic rule (band_rule) acts on the 9-sum s = n + alive (born when s in B,
 survives when s - 1 in S): each row's horizontal sums once into a ring of three rows, then the
@@ -36,6 +42,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from .simd import lane, vload, vstore
 
 ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
@@ -52,13 +60,19 @@ def ghost_row(fd, d, NW):
 
 
 @nb.njit(cache=True, inline="always", **FAST)
-def sums(fs, o):
-    """(t, c, s0, s1, x) at flat word o: x the word, l, r its neighbour words; (t, c) = l + r,
-    (s0, s1) = l + x + r, bitwise."""
-    l, x, r = fs[o - ONE], fs[o], fs[o + ONE]
+def row_sums(l, x, r):
+    """(t, c, s0, s1): (t, c) = l + r, (s0, s1) = l + x + r, bitwise (words or u64x8 vectors)."""
     t = l ^ r
     c = l & r
-    return t, c, t ^ x, c | (x & t), x
+    return t, c, t ^ x, c | (x & t)
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def sums(fs, o):
+    """(t, c, s0, s1, x) at flat word o: x the word, l, r its neighbour words."""
+    x = fs[o]
+    t, c, s0, s1 = row_sums(fs[o - ONE], x, fs[o + ONE])
+    return t, c, s0, s1, x
 
 
 @nb.njit(cache=True, inline="always", **FAST)
@@ -111,9 +125,10 @@ def group1(fs, fd, om, o0, o1, NW):
 
 
 @nb.njit(cache=True, **FAST)
-def band_life(src, dst, j0, j1):
+def band_rows(src, dst, j0, j1):
     """Rows j0 <= j < j1 of dst = one B3/S23 generation of src ((ny, nw + 2) words each), in
-    groups of four rows (the rest one at a time); rows above and below wrap."""
+    groups of four rows (the rest one at a time), the loops over the words vectorised by the
+    compiler; rows above and below wrap. Any nw (band_life takes it where nw % 8 == 0)."""
     ny, w = src.shape
     NW, UW = np.uint64(w - 2), np.uint64(w)
     fs, fd = src.reshape(ny * w), dst.reshape(ny * w)
@@ -124,6 +139,124 @@ def band_life(src, dst, j0, j1):
     while j < j1:
         group1(fs, fd, np.uint64((j - 1) % ny) * UW, np.uint64(j) * UW, np.uint64((j + 1) % ny) * UW, NW)
         j += 1
+
+
+# --- B3/S23 down the rows, eight words a vector (simd.u64x8) ------------------------------------
+
+EIGHT, SEVEN = np.uint64(8), np.uint64(7)
+SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows stay in L1/L2
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def vsums(fs, o):
+    """(t, c, s0, s1, x) of the vector of words o .. o + 7, its neighbours the vectors one word
+    to the left and right (unaligned loads: measured faster here than lane shuffles)."""
+    x = vload(fs, o)
+    t, c, s0, s1 = row_sums(vload(fs, o - ONE), x, vload(fs, o + ONE))
+    return t, c, s0, s1, x
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def put(fd, d, k, v, first, last, NW):
+    """Output vector v at word k of the row at flat word d, and the row's ghost words from it
+    when it holds word 1 (first: word nw + 1 = rotr(word 1)) or word nw (last: word 0 =
+    rotl(word nw)): from the register, since a lane read back from the vector just stored
+    waits for the store (measured 2x slower at 1024^2)."""
+    vstore(fd, d + k, v)
+    if first:
+        w = lane(v, 0)
+        fd[d + NW + ONE] = (w >> ONE) | (w << S63)
+    if last:
+        w = lane(v, 7)
+        fd[d] = (w << ONE) | (w >> S63)
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def below(j, ny):
+    return j + 1 if j + 1 < ny else 0
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def vrow2(fs, o):
+    """vsums of the two vectors at words o and o + 8."""
+    return vsums(fs, o) + vsums(fs, o + EIGHT)
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last):
+    """Output rows j0 <= j < j1 of the two vectors at words k and k + 8 (first: k = 1; last: k + 15
+    = nw), going down the rows with the sums of the rows above (A, a), at (t c x P, u d y p) and
+    below in registers: each row loaded and summed once. Unrolled by three, so that the window
+    moves by renaming registers rather than copying them; jm is the row above j0."""
+    _, _, A0, A1, _, _, _, a0, a1, _ = vrow2(fs, np.uint64(jm) * UW + k)
+    t, c, P0, P1, x, u, d, p0, p1, y = vrow2(fs, np.uint64(j0) * UW + k)
+    j = j0
+    while j + 3 <= j1:
+        r = np.uint64(j) * UW
+        tq, cq, Q0, Q1, xq, uq, dq, q0, q1, yq = vrow2(fs, np.uint64(below(j, ny)) * UW + k)
+        put(fd, r, k, life(A0, A1, t, c, x, Q0, Q1), first, False, NW)
+        put(fd, r, k + EIGHT, life(a0, a1, u, d, y, q0, q1), False, last, NW)
+        tr, cr, R0, R1, xr, ur, dr, r0, r1, yr = vrow2(fs, np.uint64(below(j + 1, ny)) * UW + k)
+        put(fd, r + UW, k, life(P0, P1, tq, cq, xq, R0, R1), first, False, NW)
+        put(fd, r + UW, k + EIGHT, life(p0, p1, uq, dq, yq, r0, r1), False, last, NW)
+        t, c, S0, S1, x, u, d, s0, s1, y = vrow2(fs, np.uint64(below(j + 2, ny)) * UW + k)
+        put(fd, r + UW + UW, k, life(Q0, Q1, tr, cr, xr, S0, S1), first, False, NW)
+        put(fd, r + UW + UW, k + EIGHT, life(q0, q1, ur, dr, yr, s0, s1), False, last, NW)
+        A0, A1, a0, a1, P0, P1, p0, p1 = R0, R1, r0, r1, S0, S1, s0, s1
+        j += 3
+    while j < j1:
+        r = np.uint64(j) * UW
+        tn, cn, N0, N1, xn, un, dn, n0, n1, yn = vrow2(fs, np.uint64(below(j, ny)) * UW + k)
+        put(fd, r, k, life(A0, A1, t, c, x, N0, N1), first, False, NW)
+        put(fd, r, k + EIGHT, life(a0, a1, u, d, y, n0, n1), False, last, NW)
+        A0, A1, a0, a1 = P0, P1, p0, p1
+        t, c, P0, P1, x, u, d, p0, p1, y = tn, cn, N0, N1, xn, un, dn, n0, n1, yn
+        j += 1
+
+
+@nb.njit(cache=True, inline="always", **FAST)
+def strip1(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last):
+    """The same for one vector at word k (a row of one vector, or the odd last one)."""
+    _, _, A0, A1, _ = vsums(fs, np.uint64(jm) * UW + k)
+    t, c, P0, P1, x = vsums(fs, np.uint64(j0) * UW + k)
+    for j in range(j0, j1):
+        tn, cn, N0, N1, xn = vsums(fs, np.uint64(below(j, ny)) * UW + k)
+        put(fd, np.uint64(j) * UW, k, life(A0, A1, t, c, x, N0, N1), first, last, NW)
+        A0, A1 = P0, P1
+        t, c, P0, P1, x = tn, cn, N0, N1, xn
+
+
+@nb.njit(cache=True, **FAST)
+def band_life(src, dst, j0, j1):
+    """Rows j0 <= j < j1 of dst = one B3/S23 generation of src ((ny, nw + 2) words each; rows
+    above and below wrap). Where nw % 8 == 0, in sub-bands of SUBBAND rows, each swept strip by
+    strip (two vectors wide) down its rows: per output word 3 loads (2 unaligned), 19 bitwise
+    ops (5 for its row's sums, 14 for the rule) and 1 store, nothing recomputed; otherwise
+    band_rows."""
+    ny, w = src.shape
+    if (w - 2) % 8:
+        band_rows(src, dst, j0, j1)
+        return
+    NW, UW = np.uint64(w - 2), np.uint64(w)
+    fs, fd = src.reshape(ny * w), dst.reshape(ny * w)
+    nv = (w - 2) // 8  # vectors a row
+    for jb in range(j0, j1, SUBBAND):
+        je = min(jb + SUBBAND, j1)
+        jm = jb - 1 if jb > 0 else ny - 1
+        if nv == 1:
+            strip1(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True)
+        elif nv == 2:
+            strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True)
+        else:
+            strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, False)
+            m = 2
+            while m + 2 < nv:
+                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
+                m += 2
+            if m + 2 == nv:
+                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, True)
+            else:
+                strip1(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, True)
 
 
 # --- any outer-totalistic rule ------------------------------------------------------------------

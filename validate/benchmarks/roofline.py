@@ -25,7 +25,6 @@ it and names it ("L2 copy", "L3 copy", "DRAM copy", "instruction").
 """
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
@@ -39,8 +38,11 @@ VECTOR_PIPES = 4
 # Vector-ALU operations per 64-bit word of each kernel's hot loop, counted from its source
 # (xor, and, or, and-not, shift, add, multiply each 1; loads and stores not counted):
 OPS = {
-    # automata.kernels.group4: 5 a row for the row sums (6 rows) + 14 an output row (4 rows), / 4
-    "life": (5 * 6 + 14 * 4) / 4,
+    # automata.kernels.band_life, the sweep down the rows that every benchmarked size (nx a
+    # multiple of 512) runs: 5 for the row's sums, each row summed once, + 14 for the rule.
+    # (Its minimum in three-input instructions, 4 + 6 = 10 a word, is above 19 / 2: the AVX-512
+    # halving below stays a bound.) The groups of band_rows (other widths) do 21.5.
+    "life": 5 + 14,
     # lattice_gas.kernels.flat_tri, FHP-I random chirality: 6 pulls x 8 (branch-free shifted
     # pull: 3 shifts, 2 masks, 2 ors + 1 shift) + collision 42 (axes 3, head-on pairs 9,
     # triple 9, flips 15, xors 6) + the counter hash 11 (mix 9 with 2 multiplies, index 2)
