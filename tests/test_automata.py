@@ -109,7 +109,8 @@ def test_life_kernel_equals_the_general_rule_kernel(ny, nx):
     of four (the rows left over go one at a time), fewer rows than a group; the sweep down the
     rows in vectors of 8 words (nx a multiple of 512) for rows of 1, 2, 3, 4 and 5 vectors (one
     strip, one of two, a strip of two and one of one, ...), heights below and across a sub-band
-    and not a multiple of the three-row unrolling; and 2 threads (bands of rows)."""
+    and not a multiple of the three-row unrolling; and 2 and 3 threads (bands of rows, the
+    barrier between generations inside the compiled loop)."""
     born, keep, special = B.rule_masks({3}, {2, 3})
     assert special
     cells = P.soup((ny, nx), 0.4, np.random.default_rng(ny))
@@ -121,9 +122,10 @@ def test_life_kernel_equals_the_general_rule_kernel(ny, nx):
     assert np.array_equal(B.unpack(ref), ref_lut)
     fast = B.run_serial(a.copy(), np.empty_like(a), 9, born, keep, True)[0]
     assert np.array_equal(fast, ref)
-    if ny >= 4:
-        two = B.run_threaded(a.copy(), np.empty_like(a), 9, born, keep, True, 2)[0]
-        assert np.array_equal(two, ref)
+    for threads in (2, 3):  # 3: more threads than this machine's cores, spinning then yielding
+        if ny >= 2 * threads:
+            shared = B.run_threaded(a.copy(), np.empty_like(a), 9, born, keep, True, threads)[0]
+            assert np.array_equal(shared, ref), threads
 
 
 @pytest.mark.parametrize("nx", [64, 128, 512, 1024, 1536])

@@ -19,7 +19,8 @@ def kernels():
         import numba
 
         from . import kernels as k
-        _K.update(band=k.band, generations=k.generations, tiles_pass=k.tiles_pass, nb=numba)
+        _K.update(band=k.band, generations=k.generations, tiles_pass=k.tiles_pass,
+                  generations_shared=k.generations_shared, nb=numba)
     return _K
 
 
@@ -63,16 +64,20 @@ def run_serial(a, b, n, born, keep, special, blocking="auto"):
 
 
 def run_threaded(a, b, n, born, keep, special, threads, blocking="auto"):
-    """n generations with `threads` Python threads, each running the compiled `band` on its
-    share of the rows (numba releases the GIL), a barrier after every generation so that no
-    row is read before the generation that writes it is complete. Returns (current, spare)."""
+    """n generations with `threads` Python threads, each running the compiled generations of
+    its share of the rows (numba releases the GIL) with a barrier after every generation inside
+    the compiled loop (kernels.generations_shared: flags, spinning then yielding), so that no
+    row is read before the generation that writes it is complete; by temporal blocking, a
+    Python barrier after each pass. Returns (current, spare)."""
     import threading
     from concurrent.futures import ThreadPoolExecutor
 
-    band, tiles_pass = kernels()["band"], kernels()["tiles_pass"]
+    shared, tiles_pass = kernels()["generations_shared"], kernels()["tiles_pass"]
     ny, w = a.shape
     edges = np.linspace(0, ny, threads + 1).astype(int)
     barrier = threading.Barrier(threads)
+    flags = np.zeros(threads, np.uint64)  # the generation each thread has finished
+    chunk = max(1, 2 ** 27 // a.size)
     blocking = _blocking(a, b, blocking)
 
     def work(k):
@@ -87,10 +92,9 @@ def run_threaded(a, b, n, born, keep, special, threads, blocking="auto"):
                 barrier.wait()
                 src, dst = dst, src
             return
-        for _ in range(n):
-            band(src, dst, edges[k], edges[k + 1], born, keep, special, buf)
-            barrier.wait()
-            src, dst = dst, src
+        for g0 in range(0, n, chunk):  # the barrier of every generation inside the compiled loop
+            src, dst = shared(src, dst, g0, min(chunk, n - g0), edges[k], edges[k + 1], born, keep,
+                              special, buf, flags, k)
 
     with ThreadPoolExecutor(threads) as ex:
         list(ex.map(work, range(threads)))

@@ -43,7 +43,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .simd import lane, vload, vstore
+from .simd import lane, load_acquire, sched_yield, store_release, vload, vstore
 
 ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
@@ -361,5 +361,39 @@ def generations(a, b, n, born, keep, special, buf):
     Python). Returns (current, spare)."""
     for _ in range(n):
         band(a, b, 0, a.shape[0], born, keep, special, buf)
+        a, b = b, a
+    return a, b
+
+
+# --- threads sharing the lattice: a barrier inside the compiled loop ------------------------------
+
+SPINS = 256  # rounds a waiting thread spins before it yields the core (a shared machine)
+
+
+@nb.njit(cache=True, nogil=True)
+def wait_all(flags, g):
+    """Return once every flags[k] >= g (acquire: the rows each thread wrote before its flag
+    are then visible)."""
+    for k in range(flags.shape[0]):
+        spins = 0
+        while load_acquire(flags, k) < g:
+            spins += 1
+            if spins >= SPINS:
+                sched_yield()
+                spins = 0
+
+
+@nb.njit(cache=True, nogil=True)
+def generations_shared(a, b, g0, n, j0, j1, born, keep, special, buf, flags, me):
+    """Generations g0 + 1 .. g0 + n of rows j0 <= j < j1, one of several threads sharing a and b:
+    after each generation the thread publishes its number in flags[me] (release) and waits
+    until every thread's flag has reached it, so no row is read before the generation that
+    writes it is complete, nor overwritten while a neighbour still reads it. A Python barrier
+    costs tens of microseconds, more than a 1024^2 generation (about 3 us). Returns (current,
+    spare)."""
+    for g in range(g0 + 1, g0 + n + 1):
+        band(a, b, j0, j1, born, keep, special, buf)
+        store_release(flags, me, np.uint64(g))
+        wait_all(flags, np.uint64(g))
         a, b = b, a
     return a, b

@@ -20,7 +20,7 @@ from __future__ import annotations
 import operator
 
 from llvmlite import ir
-from numba.core import types
+from numba.core import cgutils, types
 from numba.extending import intrinsic, models, overload, register_model
 
 LANES = 8
@@ -102,3 +102,36 @@ for _op, _name in ((operator.and_, "and_"), (operator.or_, "or_"), (operator.xor
 def _ov_invert(a):
     if a is u64x8:
         return lambda a: _invert(a)
+
+
+# --- a barrier between threads inside compiled code ---------------------------------------------
+
+@intrinsic
+def load_acquire(typingctx, arr, idx):
+    """arr[idx] (1-D uint64) read with acquire ordering: what the writer stored before its
+    matching store_release is visible after this load sees that store."""
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        return builder.load_atomic(builder.gep(data, [args[1]]), "acquire", 8)
+    return types.uint64(arr, idx), codegen
+
+
+@intrinsic
+def store_release(typingctx, arr, idx, value):
+    """arr[idx] = value with release ordering (every store before it is visible first)."""
+    def codegen(context, builder, sig, args):
+        data = context.make_array(sig.args[0])(context, builder, args[0]).data
+        builder.store_atomic(args[2], builder.gep(data, [args[1]]), "release", 8)
+        return context.get_dummy_value()
+    return types.none(arr, idx, value), codegen
+
+
+@intrinsic
+def sched_yield(typingctx):
+    """POSIX sched_yield(): give the core to another runnable thread (by symbol name, so the
+    compiled function stays cacheable)."""
+    def codegen(context, builder, sig, args):
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(32), []), "sched_yield")
+        builder.call(fn, [])
+        return context.get_dummy_value()
+    return types.none(), codegen
