@@ -161,7 +161,8 @@ def put(fd, d, k, v, first, last, NW):
     """Output vector v at word k of the row at flat word d, and the row's ghost words from it
     when it holds word 1 (first: word nw + 1 = rotr(word 1)) or word nw (last: word 0 =
     rotl(word nw)): from the register, since a lane read back from the vector just stored
-    waits for the store (measured 2x slower at 1024^2)."""
+    waits for the store (measured 2x slower at 1024^2); first and last are constants of the
+    call, so the other strips compile without them."""
     vstore(fd, d + k, v)
     if first:
         w = lane(v, 0)
@@ -231,8 +232,11 @@ def band_life(src, dst, j0, j1):
     """Rows j0 <= j < j1 of dst = one B3/S23 generation of src ((ny, nw + 2) words each; rows
     above and below wrap). Where nw % 8 == 0, in sub-bands of SUBBAND rows, each swept strip by
     strip (two vectors wide) down its rows: per output word 3 loads (2 unaligned), 19 bitwise
-    ops (5 for its row's sums, 14 for the rule) and 1 store, nothing recomputed; otherwise
-    band_rows."""
+    ops (5 for its row's sums, 14 for the rule) and 1 store, nothing recomputed; the ghosts
+    from the strip's registers where one strip holds the whole row (nw = 16: the row's cost
+    there), else from the words written, after each sub-band. Three strip variants inlined:
+    numba took 38 s to compile six (a variant for each strip with a row end), these about 20 s.
+    Otherwise band_rows."""
     ny, w = src.shape
     if (w - 2) % 8:
         band_rows(src, dst, j0, j1)
@@ -243,20 +247,18 @@ def band_life(src, dst, j0, j1):
     for jb in range(j0, j1, SUBBAND):
         je = min(jb + SUBBAND, j1)
         jm = jb - 1 if jb > 0 else ny - 1
-        if nv == 1:
-            strip1(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True)
-        elif nv == 2:
+        if nv == 2:  # 1024 columns: one strip holds both row ends, the ghosts from its registers
             strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True)
-        else:
-            strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, False)
-            m = 2
-            while m + 2 < nv:
-                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
-                m += 2
-            if m + 2 == nv:
-                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, True)
-            else:
-                strip1(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, True)
+            continue
+        m = 0
+        while m + 2 <= nv:
+            strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
+            m += 2
+        if m < nv:
+            strip1(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
+        for j in range(jb, je):  # the ghosts, from the words written (a few operations a row)
+            d = np.uint64(j) * UW
+            ghost_row(fd, d, NW)
 
 
 # --- any outer-totalistic rule ------------------------------------------------------------------
@@ -359,8 +361,9 @@ def generations(a, b, n, born, keep, special, buf):
     """n generations of `band` over every row, a and b swapping: one compiled call for all of
     them (a generation of a 1024^2 lattice takes about 10 us, comparable to a call from
     Python). Returns (current, spare)."""
+    top = np.int64(0)  # not the literal 0: band's other callers pass an int64, one compile serves all
     for _ in range(n):
-        band(a, b, 0, a.shape[0], born, keep, special, buf)
+        band(a, b, top, a.shape[0], born, keep, special, buf)
         a, b = b, a
     return a, b
 
