@@ -126,12 +126,29 @@ def store_release(typingctx, arr, idx, value):
     return types.none(arr, idx, value), codegen
 
 
+def _find_sched_yield() -> bool:
+    """Register POSIX sched_yield with LLVM's symbol table (compiled code calls it by name, so
+    it stays cacheable); False where the C library has none (the barrier then only spins)."""
+    import ctypes
+
+    import llvmlite.binding as llvm
+    try:
+        fn = ctypes.CDLL(None).sched_yield
+    except (OSError, AttributeError, TypeError):
+        return False
+    llvm.add_symbol("sched_yield", ctypes.cast(fn, ctypes.c_void_p).value)
+    return True
+
+
+_HAS_YIELD = _find_sched_yield()
+
+
 @intrinsic
 def sched_yield(typingctx):
-    """POSIX sched_yield(): give the core to another runnable thread (by symbol name, so the
-    compiled function stays cacheable)."""
+    """sched_yield(): give the core to another runnable thread (a no-op without it)."""
     def codegen(context, builder, sig, args):
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(32), []), "sched_yield")
-        builder.call(fn, [])
+        if _HAS_YIELD:
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(32), []), "sched_yield")
+            builder.call(fn, [])
         return context.get_dummy_value()
     return types.none(), codegen
