@@ -6,6 +6,16 @@ from pathlib import Path
 # Tests never write into the repository's results store.
 os.environ.setdefault("PARTIVAL_STORE", tempfile.mkdtemp(prefix="partival-store-"))
 
+# The threads of numba's prange kernels (GNU OpenMP: partival.reference.lbm.kernels picks the
+# 'omp' layer; NUMBA_NUM_THREADS is the core count) wait for the next parallel region sleeping,
+# not spinning. `make test` runs one worker a core and each kernel starts a thread a core: a
+# spinning waiter holds the core the other worker (or the other thread of its own team) needs,
+# and the many short regions of the 3D LBM stability probes took 10-20x longer
+# (tests/test_cases.py -k lbm: 38 s against 22 s, one core free). The wait policy changes when a
+# thread sleeps, not what any thread computes. Set before libgomp loads (it reads the environment
+# once), here and in every child that inherits this environment; a value already set is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 # --- model coverage (in the spirit of LAMMPS's unittest/force-styles/check_tests.py) ----------
 # Every registered effect model must be BUILT by the suite: by a case (tests/test_cases.py runs
 # them all) or by a test. The full run records each (method, effect, model) that

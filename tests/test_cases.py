@@ -2,18 +2,17 @@
 it names; every convergence and stability study it declares passes too (STYLE.md 10)."""
 import pytest
 
-from partival.validate import cases
 from partival.validate.convergence import converge
 from partival.validate.runner import run_case
 from partival.validate.stability import stability
+from shipped import IDS, load
 
-IDS = sorted(cases.discover())
-SCENES = {c: cases.load(c) for c in IDS}  # collected once (a load checks every override: ~10 ms)
+SCENES = {c: load(c) for c in IDS}  # collected once (a load checks every override: ~10 ms)
 
 
 @pytest.mark.parametrize("cid", IDS)
 def test_case_runs_and_passes(cid):
-    scene = cases.load(cid, quick=True)
+    scene = load(cid, quick=True)
     for engine in scene.engines:
         row = run_case(scene, engine)
         assert row["status"] in ("pass", "n/a"), (cid, engine, row["error"], row["checks"])
@@ -23,7 +22,7 @@ def test_case_runs_and_passes(cid):
 
 @pytest.mark.parametrize("cid", [c for c in IDS if SCENES[c].convergence])
 def test_convergence_orders(cid):
-    scene = cases.load(cid, quick=True)
+    scene = load(cid, quick=True)
     for row in converge(scene):
         assert row["passed"], (f"{cid} {row['name']}: observed order {row['observed_order']:.3f}, "
                                f"expected {row['expected_order']} +- {row['tolerance']}; "
@@ -32,7 +31,7 @@ def test_convergence_orders(cid):
 
 @pytest.mark.parametrize("cid", [c for c in IDS if SCENES[c].stability])
 def test_stability_boundaries(cid):
-    scene = cases.load(cid, quick=True)
+    scene = load(cid, quick=True)
     for row in stability(scene):
         assert row["bracketed"], f"{cid} {row['name']}: boundary not bracketed: {row['probes']}"
         assert row["passed"], (f"{cid} {row['name']}: measured {row['measured']:.6g} vs theory "

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+import shipped
 from partival.reference import effects as fx
 from partival.validate import cases
 from partival.validate.observables import OBSERVABLES
@@ -35,6 +36,6 @@ def test_every_case_estimates_its_resources(cid):
     """resources() answers from the scene keys alone, for the case and its quick mode."""
     from partival.validate.adapters.reference import resources
     for quick in (False, True):
-        s = cases.load(cid, quick=quick)
+        s = shipped.load(cid, quick=quick)
         r = resources(s)
         assert r is not None and r.bytes > 0 and r.steps >= 0 and r.keys, (cid, r)

@@ -5,6 +5,7 @@ import os
 
 import pytest
 
+import shipped
 from partival.validate import adapters, cases
 from partival.validate.runner import run_case
 
@@ -14,13 +15,13 @@ adapters.ENGINES.load()
 # Reference platform steps 5-10x slower than the reference (~5 min for the md cases' short modes,
 # where its one miss is chance: docs/openmm.md); tests/test_openmm.py checks it in 5 s
 SLOW = {"lbmpy": "compiles every scene", "openmm": "steps slowly on its Reference platform (docs/openmm.md)"}
-OWN = {cid: cases.load(cid).engines for cid in sorted(cases.discover())}  # once: a load is ~10 ms
+OWN = {cid: shipped.load(cid).engines for cid in shipped.IDS}  # once a process: tests/shipped.py
 COMBOS = [(cid, e) for cid in OWN for e in sorted(adapters.ENGINES) if e not in OWN[cid]]
 
 
 @pytest.mark.parametrize("cid,engine", COMBOS, ids=[f"{c}-{e}" for c, e in COMBOS])
 def test_forced_engine_passes_or_says_why_not(cid, engine):
-    scene = cases.load(cid, quick=True)
+    scene = shipped.load(cid, quick=True)
     reason = adapters.get(engine).supports(scene)
     if reason:
         assert isinstance(reason, str) and len(reason) > 10, reason

@@ -124,6 +124,7 @@ def np_equal(a, b):
 def test_study_estimate_of_the_shipped_studies_fits_the_budget():
     """Every full-mode study of every case (the quick modes are cheaper) passes the study budget,
     with a margin: the largest (beam.dynamics' work-precision) is ~2.4e7 steps of the 1e9."""
+    import shipped
     from partival.reference import preflight
     from partival.validate import cases
     import partival.validate.runner as R
@@ -134,8 +135,8 @@ def test_study_estimate_of_the_shipped_studies_fits_the_budget():
     spy = lambda path, keys, runs, what: totals.append(preflight.study_steps(runs)) or 0.0  # noqa: E731
     orig, R.check_study = R.check_study, spy
     try:
-        for cid, path in cases.discover().items():
-            s = cases.load(str(path), {}, False)
+        for cid in cases.discover():
+            s = shipped.load(cid)  # the full mode, loaded once a process (tests/shipped.py)
             for plan in (workprecision_plan(s), converge_plan(s), stability_plan(s)):
                 try:
                     next(plan)
