@@ -166,10 +166,10 @@ def put(fd, d, k, v, first, last, NW):
     vstore(fd, d + k, v)
     if first:
         w = lane(v, 0)
-        fd[d + NW + ONE] = (w >> ONE) | (w << S63)
+        fd[d + NW + ONE] = (w << S63) | (w >> ONE)
     if last:
         w = lane(v, 7)
-        fd[d] = (w << ONE) | (w >> S63)
+        fd[d] = (w >> S63) | (w << ONE)
 
 
 @nb.njit(cache=True, inline="always", **FAST)
