@@ -21,10 +21,11 @@ import itertools
 
 import numpy as np
 
-try:
-    import numba
+from .lazyjit import HAVE_NUMBA, lazy_njit
 
-    @numba.njit(cache=True)
+if HAVE_NUMBA:  # the kernels compile on their first call (partival.reference.lazyjit)
+
+    @lazy_njit(cache=True)
     def _scatter(cell, start, n):
         """Counting-sort scatter: order[ptr[cell[i]]++] = i, in particle order (stable)."""
         ptr = start.copy()
@@ -35,7 +36,7 @@ try:
             ptr[c] += 1
         return order
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _bin_of(x, origin, size, shape, periodic):
         """Step 1 compiled: ijk (N, d) and the lexicographic bin index (N,) of each particle
         (folded on periodic axes, clipped on open ones); numpy's (N, d) broadcasts with d = 2
@@ -56,7 +57,7 @@ try:
             cell[i] = lin
         return ijk, cell
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _bin_all(x, cutoff, box_lo, length, periodic):
         """Steps 1-3 in one compiled pass (numpy's small-array calls and (N, d) broadcasts
         cost more than the sort itself at N ~ 1e4): the bin grid (shape, size, origin; open
@@ -86,14 +87,14 @@ try:
             start[b + 1] += start[b]  # cumulative sum -> bin pointers
         return shape, size, origin, ijk, cell, start, _scatter(cell, start[:-1], n)
 
-    @numba.njit(cache=True, inline="always")
+    @lazy_njit(cache=True, inline="always")
     def _wrap(c, n, periodic):
         """Bin coordinate c folded into [0, n) on a periodic axis; -1 outside an open one."""
         if periodic:
             return c % n
         return c if 0 <= c < n else -1
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _binned_pairs(x, ijk, shape, periodic, start, order, length, cut2, radii, skin, use_radii):
         """Steps 3-4 compiled: for each particle i, the distinct neighbour bins (27, fewer when
         a periodic axis has < 3 bins), the j > i in them within the cutoff; rows sorted (i, j)."""
@@ -159,8 +160,7 @@ try:
                 pairs[s, 0] = i
                 pairs[s, 1] = out_j[s]
         return pairs
-except ImportError:  # pragma: no cover - numba is a dependency; the stable sort is equivalent
-    numba = None
+else:  # pragma: no cover - numba is a dependency; the stable sort is equivalent
 
     def _scatter(cell, start, n):
         return np.argsort(cell, kind="stable")
@@ -177,7 +177,7 @@ class Bins:
         self.lo, self.hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
         self.periodic = np.asarray(periodic, bool)
         length = self.hi - self.lo
-        if numba is not None and self.n:
+        if HAVE_NUMBA and self.n:
             (self.shape, self.size, self.origin, self.ijk, self.cell, self.start,
              self.order) = _bin_all(x, float(cutoff), self.lo, length, self.periodic)
             return
@@ -255,7 +255,7 @@ def pairs_within(x, cutoff, box_lo, box_hi, periodic, radii=None, skin=0.0, comp
     if len(x) < 2:
         return np.empty((0, 2), np.int64)
     bins = Bins(x, cutoff, box_lo, box_hi, periodic)
-    if compiled and numba is not None and bins.d == 3:
+    if compiled and HAVE_NUMBA and bins.d == 3:
         length = bins.hi - bins.lo
         r = np.zeros(len(x)) if radii is None else np.asarray(radii, float)
         return _binned_pairs(x, bins.ijk, bins.shape, bins.periodic, bins.start, bins.order, length,
@@ -290,13 +290,13 @@ def pairs_all(x, cutoff, box_lo, box_hi, periodic):
 
 _HALF = np.array([o for o in itertools.product(range(-2, 3), repeat=3) if o > (0, 0, 0)], np.int64)
 
-if numba is not None:
-    @numba.njit(cache=True, inline="always")
+if HAVE_NUMBA:
+    @lazy_njit(cache=True, inline="always")
     def _fold(d, length, half):
         """d in (-L, L) folded to the minimum image, branch-free (length 0: an open axis)."""
         return d - length * (np.float64(d > half) - np.float64(d < -half))
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _half_list(xs, shape, periodic, start, length, cut2, stencil, cap, buf):
         """Rows p of the CSR half list over bin-ordered positions xs (N, 3), wrapped into the
         box along periodic axes: (rowptr (N+1,), nbr (P,) int32 bin-order indices, ok);
@@ -342,7 +342,7 @@ if numba is not None:
         rowptr[n] = k
         return rowptr, nbr[:k], True
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _half_all(x, periodic, length, cut2):
         """The half list of a box too small for three bins: every pair i < j tested, O(N^2)
         (then N < 27 cutoff^3 rho); rows are particles, entries particle ids."""
@@ -383,7 +383,7 @@ def half_list(x, cutoff, box_lo, box_hi, periodic):
     xw = wrap(np.asarray(x, float), box_lo, box_hi, np.asarray(periodic, bool))
     bins = Bins(xw, 0.5 * cutoff, box_lo, box_hi, periodic)
     n, length = len(xw), bins.hi - bins.lo
-    if numba is None or bins.d != 3:
+    if not HAVE_NUMBA or bins.d != 3:
         return _half_from_pairs(xw, cutoff, Bins(xw, cutoff, box_lo, box_hi, periodic))
     if np.any(bins.periodic & (bins.shape < 5)):
         return (np.arange(n), *_half_all(xw, bins.periodic, length, float(cutoff) ** 2))
@@ -418,8 +418,8 @@ def _half_from_pairs(x, cutoff, bins):
 # stays exact as long as no atom has moved half the distance between the list's reach and the
 # cutoff (the list's own validity condition), since the shift is then the minimum image.
 
-if numba is not None:
-    @numba.njit(cache=True)
+if HAVE_NUMBA:
+    @lazy_njit(cache=True)
     def _image_tables(shape):
         """wrapped[a, c + 2], image[a, c + 2] for a bin coordinate c in [-2, shape + 2):
         its bin in [0, shape) and the box shift (-1, 0, 1) of the image; lookups, so that no
@@ -432,7 +432,7 @@ if numba is not None:
                 wrapped[a, c + 2], image[a, c + 2] = w, (c - w) // shape[a]
         return wrapped, image
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _ghost_keys(shape, stencil):
         """The (image, bin) pairs the half stencil reaches across a face, as keys code * nbins +
         bin in increasing order (code = (i0 + 1) * 9 + (i1 + 1) * 3 + i2 + 1 of the image shift
@@ -453,7 +453,7 @@ if numba is not None:
                                  + wrapped[2, o2]] = True
         return np.nonzero(used)[0]
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _ghosts(keys, nbins, start, length):
         """The ghosts of _ghost_keys numbered in key order, so that the ghosts of consecutive bins
         of one image are consecutive: first (nbins * 27,) the ghost number of bin b's first atom
@@ -477,7 +477,7 @@ if numba is not None:
                 g += 1
         return first, src, shift
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _fold_all(x, length):
         """Positions (N, 3) folded into the periodic box: x - L floor(x / L)."""
         xw = np.empty_like(x)
@@ -486,7 +486,7 @@ if numba is not None:
                 xw[i, a] = x[i, a] - length[a] * np.floor(x[i, a] / length[a])
         return xw
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _to_bins(x, xw, ijk, size, length, order):
         """(xs, unwrap) in bin order: each folded atom at the image nearest its bin's centre (a
         folded coordinate that rounds to L lands in bin 0, one a hair below 0 in the last bin;
@@ -500,7 +500,7 @@ if numba is not None:
                 unwrap[p, a] = x[i, a] - xs[p, a]
         return xs, unwrap
 
-    @numba.njit(cache=True)
+    @lazy_njit(cache=True)
     def _half_list_images(xs, shape, start, length, cut2, columns, first, cap, buf):
         """The CSR half list over bin-ordered positions xs (N, 3) wrapped into a fully periodic
         box, with the ghosts of _ghosts: (rowptr (N+1,), nbr (P,) int32, ok). Entries s < N are
@@ -574,7 +574,7 @@ class ImageList:
 
     @staticmethod
     def fits(cutoff, length) -> bool:
-        return numba is not None and bool(np.all(np.floor(np.asarray(length, float) / (ImageList.BIN * cutoff)) >= 5))
+        return HAVE_NUMBA and bool(np.all(np.floor(np.asarray(length, float) / (ImageList.BIN * cutoff)) >= 5))
 
     _keys: dict = {}  # bin grid shape -> _ghost_keys
 

@@ -23,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ..lazyjit import lazy_njit
 
 
 @dataclass(frozen=True)
@@ -149,7 +149,7 @@ def discrete_inertia(rows: int, s: float) -> float:
     return s**3 * rows * (rows**2 - 1) / 12
 
 
-@njit(cache=True)
+@lazy_njit(cache=True)
 def _spring_force(x, i, j, k, r0, u):
     """Lattice.spring_force's sums, bond by bond: the forces on the i ends and on the j ends are
     summed apart, in bond order, then subtracted (as np.bincount(i, f) - np.bincount(j, f))."""

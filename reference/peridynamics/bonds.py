@@ -14,8 +14,9 @@ is added; then s0_i = max over the bonds that were alive of (s00 - alpha s), DBL
 """
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from ..lazyjit import lazy_njit
 
 NEAR_ZERO = 2.2204e-16  # LAMMPS PairPeri::NEAR_ZERO, m
 DBL_MAX = np.finfo(float).max
@@ -73,7 +74,7 @@ def family(x0, delta, a, box, periodic):
     return bi.astype(np.int64), bj.astype(np.int64), r0, lam
 
 
-@nb.njit(cache=True)
+@lazy_njit(cache=True)
 def pmb_force(x, bi, bj, r0, lam, vol, alive, s0, c, s00, alpha, box, periodic, fracture):
     """Bond force densities (N, 3), N/m^3, of the live bonds; breaks bonds and updates s0 in place.
 
@@ -135,7 +136,7 @@ def pmb_force(x, bi, bj, r0, lam, vol, alive, s0, c, s00, alpha, box, periodic, 
     return f, s0_new, broken
 
 
-@nb.njit(cache=True)
+@lazy_njit(cache=True)
 def pmb_energy(x, bi, bj, r0, lam, vol, alive, c, box, periodic):
     """Stored elastic energy sum over live bonds of c s^2 r0 lam V_i V_j / 2, J."""
     e = 0.0

@@ -19,7 +19,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
+from ..lazyjit import lazy_njit, ready
 
 # smoothing kernels f(q) (reference/sph/smoothing.py), by code
 KERNEL_CODE = {"cubic_spline": 0, "wendland_c2": 1, "lucy": 2, "poly6": 3, "spiky": 4, "viscosity": 5,
@@ -39,7 +39,7 @@ SLOT = {k: i for i, k in enumerate(PRM)}
 FORCE_FASTMATH = frozenset({"reassoc", "contract", "arcp", "nsz"})
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _f(code, q):
     """Kernel shapes f(q), written without branches on q (the cubic spline's q < 1 test is
     unpredictable over a pair list): 0.25 (2-q)+^3 - (1-q)+^3 is the piecewise cubic."""
@@ -60,7 +60,7 @@ def _f(code, q):
     return max(1.0 - q, 0.0) ** 3
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _df(code, q):
     if code == 0:
         a, b = max(2.0 - q, 0.0), max(1.0 - q, 0.0)
@@ -79,7 +79,7 @@ def _df(code, q):
     return -3.0 * max(1.0 - q, 0.0) ** 2
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _ddf(code, q):
     if code == 0:
         return 1.5 * max(2.0 - q, 0.0) - 6.0 * max(1.0 - q, 0.0)
@@ -97,7 +97,7 @@ def _ddf(code, q):
     return 6.0 * max(1.0 - q, 0.0)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _lap(code, scale, H, r):
     """lap W (2D) of kernel `code` with smoothing length H: Mueller's closed form (code 5) or
     f'' + f'/q (scale = sigma_2; for code 5 scale = its Laplacian constant 40/pi)."""
@@ -108,7 +108,7 @@ def _lap(code, scale, H, r):
     return scale / H ** 4 * (_ddf(code, q) + radial)
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def tait(rho, rho0, B, gamma, gamma_int, pb, out):
     """out = B ((rho/rho0)^gamma - 1) + pb (the Tait EOS of terms.py); an integral gamma
     (gamma_int >= 0) is raised by repeated multiplication."""
@@ -123,7 +123,7 @@ def tait(rho, rho0, B, gamma, gamma_int, pb, out):
         out[i] = B * (y - 1.0) + pb
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def take(order, a):
     """a[order] for a (N,) or (N, k) array (numpy's row gather of (N, 2) is ~10x slower)."""
     out = np.empty_like(a)
@@ -132,7 +132,7 @@ def take(order, a):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def gather_walk(order, x, vv, m, fl):
     """x, vv (N, 2), m, fl (N,) in bin order, one pass (the inputs of build_pairs)."""
     n = order.shape[0]
@@ -144,7 +144,7 @@ def gather_walk(order, x, vv, m, fl):
     return xs, vs, ms, fs
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def put(order, a):
     """The inverse of take: out[order] = a."""
     out = np.empty_like(a)
@@ -153,7 +153,7 @@ def put(order, a):
     return out
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _axis(c, a, n, periodic):
     """Bin coordinate c + a on an axis of n bins, or -1: open axes end; a periodic axis of two
     bins does not wrap (its other bin is reached without wrapping, from one side only)."""
@@ -165,7 +165,7 @@ def _axis(c, a, n, periodic):
     return -1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _forward(c0, c1, shape, periodic, start, blo, bhi):
     """The bin (c0, c1) and the forward half of its 3 x 3 neighbourhood, (0,1), (1,-1), (1,0),
     (1,1): every pair of adjacent bins once. Fills the particle ranges [blo, bhi) of those
@@ -186,13 +186,13 @@ def _forward(c0, c1, shape, periodic, start, blo, bhi):
     return m
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _image(d, per, L):
     """The minimum image of a displacement d on an axis of period L (per) or d itself."""
     return d - L * np.round(d / L) if per else d
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def delta_loop(offs, pt, xs, fl, ms, rhos, periodic, length, kcode, sigma, h, rcut, coef, out):
     """delta-SPH's density diffusion over the kept pair list, 2D or 3D (xs (N, d), bin order):
     out_s += coef sum_t (m_t / rho_t) (rho_t - rho_s) (-2 dW/dr / r) over the fluid-fluid pairs
@@ -220,7 +220,7 @@ def delta_loop(offs, pt, xs, fl, ms, rhos, periodic, length, kcode, sigma, h, rc
         out[s] += acc
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def build_pairs(xs, vs, ms, fl, start, shape, periodic, length, rcut, kcode, sigma, h, wall_wall,
                 walls_in, dcode, dens, offs, pt, wlist):
     """One walk over the bins: the partners t (pt (P,) int32, rows offs (N+1,)) of the pairs
@@ -286,7 +286,7 @@ def build_pairs(xs, vs, ms, fl, start, shape, periodic, length, rcut, kcode, sig
     return k, nw
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def max_move2(x, x_ref):
     """max_i |x_i - x_ref,i|^2 (x (N, 2)): the displacement since the pair list was built."""
     out = 0.0
@@ -308,6 +308,9 @@ def density_loop(dcode, walls_in, kcode, per0, per1):
     ms, fl (N,) in bin order. With dcode 2 and len(gws) = len(pt), gws[k] = (dW/dr) / r of each
     pair within rcut is kept for the force loop of the same step (the same expression: it need
     not recompute the root and the kernel; 8 B a pair)."""
+
+    ready(globals())  # the module's kernels compiled first: the closure calls them
+    from numba import njit
 
     @njit(cache=True, error_model="numpy")
     def loop(offs, pt, xs, vs, ms, fl, length, rcut, sigma, h, dens, gws):
@@ -347,7 +350,7 @@ def density_loop(dcode, walls_in, kcode, per0, per1):
     return loop
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def dummy_sums(offs, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigma, h, rcut, p, rho, v, sw, sp, rr,
                sv):
     """Per wall particle w, over its fluid partners f (the fluid-wall pairs wlist): sw += W,
@@ -375,7 +378,7 @@ def dummy_sums(offs, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigm
         sv[w, 1] += v[f, 1] * W
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def gather_forces(order, rho, p, vv):
     """rho, p, vv in bin order and q = p / rho^2, one pass (the inputs of the force loop)."""
     n = order.shape[0]
@@ -388,7 +391,7 @@ def gather_forces(order, rho, p, vv):
     return rs, ps, qs, vs
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def put_add(order, a, out):
     """out[order] += a for (N, 2) arrays."""
     for s in range(order.shape[0]):
@@ -397,7 +400,7 @@ def put_add(order, a, out):
         out[i, 1] += a[s, 1]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _pair_force(t, d0, d1, r2, g0, g1, W, rho_s, v0s, v1s, q_s, R_s, rhos, vs, qs, Rs, pcode, vcode, tcode, h, c0,
                 alpha, nu, rho0, lcode, lscale, lH, tn, w_dx):
     """(F0, F1) with a_s += m_t F, a_t -= m_s F: the symmetric pressure (qs = p / rho^2),
@@ -445,6 +448,9 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     volume = pcode == P_CHAPTER or pcode == P_ADAMI or transport
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
 
+    ready(globals())  # the module's kernels compiled first: the closure calls them
+    from numba import njit
+
     @njit(cache=True, error_model="numpy", fastmath=set(FORCE_FASTMATH))
     def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, As, gws, a, at):
         h, c0, alpha, nu, rho0 = prm[0], prm[1], prm[2], prm[3], prm[4]
@@ -491,7 +497,7 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in, transport):
     return loop
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def _volume_terms(s, t, g0, g1, ms, rhos, ps, prm, pcode, transport, As, a, at):
     """The terms that are not m_t F / -m_s F: the chapter's gradient (10.9), Adami's
     volume-weighted pressure and the transport-velocity terms (Adami, Hu & Adams 2013)."""
@@ -522,7 +528,7 @@ def _volume_terms(s, t, g0, g1, ms, rhos, ps, prm, pcode, transport, As, a, at):
     a[t, 1] -= w2 * f1 / ms[t]
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def _wall_force(s, t, d0, d1, r2, fl, prm, a):
     """Monaghan 1994 repulsion on the fluid particle of a fluid-wall pair closer than r0:
     f = D ((r0/r)^p1 - (r0/r)^p2) (x_f - x_w) / r^2, per unit mass; d = x_s - x_t."""

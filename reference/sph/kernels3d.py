@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
+from ..lazyjit import lazy_njit, ready
 
 from .kernels import FORCE_FASTMATH, P_ADAMI, P_CHAPTER, P_SYMMETRIC, V_LAPLACIAN, V_MORRIS, _axis, _ddf, _df, _f, \
     _image
@@ -25,7 +25,7 @@ FORWARD = np.array([(0, 0, 0), (0, 0, 1)] + [(0, 1, c) for c in (-1, 0, 1)]
                    + [(1, b, c) for b in (-1, 0, 1) for c in (-1, 0, 1)], np.int64)
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def gather_walk(order, x, vv, m, fl):
     """x, vv (N, 3), m, fl (N,) in bin order, one pass."""
     n = order.shape[0]
@@ -38,7 +38,7 @@ def gather_walk(order, x, vv, m, fl):
     return xs, vs, ms, fs
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _forward(c0, c1, c2, shape, periodic, start, fwd, blo, bhi):
     """The particle ranges [blo, bhi) of the bin (c0, c1, c2) (first) and of its forward
     neighbours that hold particles; returns their count (kernels._forward in 3D)."""
@@ -56,7 +56,7 @@ def _forward(c0, c1, c2, shape, periodic, start, fwd, blo, bhi):
     return m
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def build_pairs(xs, vs, ms, fl, start, shape, periodic, length, rcut, kcode, sigma, h, wall_wall,
                 walls_in, dcode, dens, offs, pt, wlist, wrow, fwd):
     """kernels.build_pairs in 3D: the partners t of the pairs s < t (bin order) with
@@ -123,7 +123,7 @@ def build_pairs(xs, vs, ms, fl, start, shape, periodic, length, rcut, kcode, sig
     return k, nw
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def max_move2(x, x_ref):
     """max_i |x_i - x_ref,i|^2, x (N, 3)."""
     out = 0.0
@@ -136,6 +136,9 @@ def max_move2(x, x_ref):
 @functools.lru_cache(maxsize=None)
 def density_loop(dcode, walls_in, kcode, per0, per1, per2):
     """kernels.density_loop in 3D: loop(offs, pt, xs, vs, ms, fl, length, rcut, sigma, h, dens, gws)."""
+
+    ready(globals())  # the module's kernels compiled first: the closure calls them
+    from numba import njit
 
     @njit(cache=True, error_model="numpy")
     def loop(offs, pt, xs, vs, ms, fl, length, rcut, sigma, h, dens, gws):
@@ -176,7 +179,7 @@ def density_loop(dcode, walls_in, kcode, per0, per1, per2):
     return loop
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def dummy_sums(wrow, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigma, h, rcut, p, rho, v, sw, sp, rr,
                sv):
     """kernels.dummy_sums in 3D (Adami, Hu & Adams 2012, eqs. 22-28): rr, sv (Nw, 3); the row s of
@@ -205,7 +208,7 @@ def dummy_sums(wrow, pt, wlist, xs, fl, order, nf, periodic, length, kcode, sigm
             sv[w, c] += v[f, c] * W
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def gather_forces(order, rho, p, vv):
     """rho, p, vv (N, 3) in bin order and q = p / rho^2, one pass."""
     n = order.shape[0]
@@ -219,7 +222,7 @@ def gather_forces(order, rho, p, vv):
     return rs, ps, qs, vs
 
 
-@njit(cache=True, error_model="numpy")
+@lazy_njit(cache=True, error_model="numpy")
 def put_add(order, a, out):
     """out[order] += a for (N, 3) arrays."""
     for s in range(order.shape[0]):
@@ -228,7 +231,7 @@ def put_add(order, a, out):
             out[i, c] += a[s, c]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@lazy_njit(cache=True, inline="always", error_model="numpy")
 def _lap(code, scale, H, r):
     """lap W (3D): Mueller's closed form (code 5: scale = 45/pi) or f'' + 2 f'/q (scale = sigma_3)."""
     q = r / H
@@ -244,6 +247,9 @@ def force_loop(pcode, vcode, tcode, wcode, walls_in):
     loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, per2, gws, a)."""
     chapter, adami = pcode == P_CHAPTER, pcode == P_ADAMI
     pair = pcode == P_SYMMETRIC or vcode != 0 or tcode != 0
+
+    ready(globals())  # the module's kernels compiled first: the closure calls them
+    from numba import njit
 
     @njit(cache=True, error_model="numpy", fastmath=set(FORCE_FASTMATH))
     def loop(offs, pt, xs, fl, ms, rhos, ps, vs, qs, Rs, prm, length, kcode, per0, per1, per2, gws, a):

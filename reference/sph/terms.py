@@ -9,17 +9,17 @@ ends (Newton's third law holds pair by pair for the symmetric forms).
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from .. import effects as fx
 from ..schema import Field, SceneError, positive
 from . import kernels as K
+from ..lazyjit import lazy_njit
 
 M = "sph"
 
 
-@numba.njit(cache=True)
+@lazy_njit(cache=True)
 def _scatter1(i, j, vi, vj, out):
     for p in range(i.shape[0]):
         out[i[p]] += vi[p]
@@ -27,7 +27,7 @@ def _scatter1(i, j, vi, vj, out):
     return out
 
 
-@numba.njit(cache=True)
+@lazy_njit(cache=True)
 def _scatter2(i, j, vi, vj, out):
     for p in range(i.shape[0]):
         a, b = i[p], j[p]
