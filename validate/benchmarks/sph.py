@@ -29,7 +29,7 @@ from . import benchmark
 
 # fluid columns a x 2a, a = 1 m: dx = a / n gives 2 n^2 fluid particles
 FULL = ((70, 100), (224, 40))  # 9800 and 100352 particles; steps
-QUICK = ((15, 20), (30, 20))  # 450 and 1800
+QUICK = ((15, 80), (30, 80))  # 450 and 1800 particles; 80 steps: the stepping is the run less a one-step run, and 20 steps (5 ms) left that difference within the noise of a loaded machine (a fresh-clone make test read a CPU time <= 0)
 
 
 def _scene(n, steps):
