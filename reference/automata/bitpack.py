@@ -41,6 +41,12 @@ def _tiles(a, band_rows, depth):
             np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64))
 
 
+def _chunk(a) -> int:
+    """Generations a compiled call: about 2^27 word updates (a small lattice's generation costs
+    about a Python call; an interrupt is seen between calls)."""
+    return max(1, 2 ** 27 // a.size)
+
+
 def run_serial(a, b, n, born, keep, special, blocking="auto"):
     """n generations on one thread, in compiled calls of about 2^27 word updates each
     (kernels.generations: a small lattice's generation costs about a Python call; an interrupt
@@ -57,7 +63,7 @@ def run_serial(a, b, n, born, keep, special, blocking="auto"):
                                     buf, x, y)
             a, b = b, a
         return a, b
-    chunk = max(1, 2 ** 27 // a.size)
+    chunk = _chunk(a)
     for k in range(0, n, chunk):
         a, b = kernels()["generations"](a, b, min(chunk, n - k), born, keep, special, buf)
     return a, b
@@ -75,10 +81,10 @@ def run_threaded(a, b, n, born, keep, special, threads, blocking="auto"):
     shared, tiles_pass = kernels()["generations_shared"], kernels()["tiles_pass"]
     ny, w = a.shape
     edges = np.linspace(0, ny, threads + 1).astype(int)
-    barrier = threading.Barrier(threads)
-    flags = np.zeros(threads, np.uint64)  # the generation each thread has finished
-    chunk = max(1, 2 ** 27 // a.size)
     blocking = _blocking(a, b, blocking)
+    barrier = threading.Barrier(threads) if blocking else None  # the passes' barrier
+    flags = np.zeros(threads, np.uint64)  # the generation each thread has finished
+    chunk = _chunk(a)
 
     def work(k):
         buf = np.empty((3, 2, w), np.uint64)

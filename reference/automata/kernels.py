@@ -25,13 +25,15 @@ band_life, where nw % 8 == 0 (nx a multiple of 512): down the rows, eight words 
 (partival.reference.automata.simd.u64x8), a strip of two vectors at a time over a sub-band of
 SUBBAND rows, the sums of the rows above, at and below the output row held in registers from
 row to row: each row loaded (3 vectors) and summed once, so a word costs 5 + 14 = 19
-operations; the ghosts written from the registers. Against the loop-vectorised groups of
+operations; the ghosts written from the registers where one strip holds the row, else after
+each sub-band. Against the loop-vectorised groups of
 band_rows below (measured on the AMD EPYC of this project's machine, one thread, AVX-512):
 1024^2 1.5-1.9 against 0.6-0.7 words a cycle, 4096^2 (in L3) 1.1-1.25 against 0.8-0.95.
 band_rows (any nw): groups of four output rows, one loop over the words reading the six rows
 j - 1 .. j + 4, each row's sums serving the three output rows that need them, (5 x 6 + 14 x 4) / 4
-= 21.5 operations a word. Threads (bitpack.run_threaded) run `band` on bands of rows without
-the GIL, a barrier between generations: no second, parallel compile.
+= 21.5 operations a word. Threads (bitpack.run_threaded) run `generations_shared` on bands of
+rows without the GIL, meeting at a barrier inside the compiled loop after every generation: no
+second, parallel compile.
 
 Any other outer-totalistic rule (band_rule) acts on the 9-sum s = n + alive (born when s in B,
 survives when s - 1 in S): each row's horizontal sums once into a ring of three rows, then the
@@ -143,7 +145,7 @@ def band_rows(src, dst, j0, j1):
 
 # --- B3/S23 down the rows, eight words a vector (simd.u64x8) ------------------------------------
 
-EIGHT, SEVEN = np.uint64(8), np.uint64(7)
+EIGHT = np.uint64(8)
 SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows stay in L1/L2
 
 
@@ -359,7 +361,7 @@ def tiles_pass(a, b, m, i_lo, i_hi, band_rows, born, keep, special, buf, x, y):
 @nb.njit(cache=True, nogil=True)
 def generations(a, b, n, born, keep, special, buf):
     """n generations of `band` over every row, a and b swapping: one compiled call for all of
-    them (a generation of a 1024^2 lattice takes about 10 us, comparable to a call from
+    them (a generation of a 1024^2 lattice takes about 3 us, less than a call from
     Python). Returns (current, spare)."""
     top = np.int64(0)  # not the literal 0: band's other callers pass an int64, one compile serves all
     for _ in range(n):

@@ -41,9 +41,14 @@ class _U64x8Model(models.PrimitiveModel):
         super().__init__(dmm, fe_type, _VT)
 
 
+def _element(context, builder, aty, arr, idx):
+    """Pointer to arr[idx] (1-D array of type aty)."""
+    return builder.gep(context.make_array(aty)(context, builder, arr).data, [idx])
+
+
 def _address(context, builder, aty, arr, idx):
-    data = context.make_array(aty)(context, builder, arr).data
-    return builder.bitcast(builder.gep(data, [idx]), _VT.as_pointer())
+    """arr[idx] as a pointer to eight words."""
+    return builder.bitcast(_element(context, builder, aty, arr, idx), _VT.as_pointer())
 
 
 @intrinsic
@@ -111,8 +116,7 @@ def load_acquire(typingctx, arr, idx):
     """arr[idx] (1-D uint64) read with acquire ordering: what the writer stored before its
     matching store_release is visible after this load sees that store."""
     def codegen(context, builder, sig, args):
-        data = context.make_array(sig.args[0])(context, builder, args[0]).data
-        return builder.load_atomic(builder.gep(data, [args[1]]), "acquire", 8)
+        return builder.load_atomic(_element(context, builder, sig.args[0], *args), "acquire", 8)
     return types.uint64(arr, idx), codegen
 
 
@@ -120,8 +124,7 @@ def load_acquire(typingctx, arr, idx):
 def store_release(typingctx, arr, idx, value):
     """arr[idx] = value with release ordering (every store before it is visible first)."""
     def codegen(context, builder, sig, args):
-        data = context.make_array(sig.args[0])(context, builder, args[0]).data
-        builder.store_atomic(args[2], builder.gep(data, [args[1]]), "release", 8)
+        builder.store_atomic(args[2], _element(context, builder, sig.args[0], args[0], args[1]), "release", 8)
         return context.get_dummy_value()
     return types.none(arr, idx, value), codegen
 
