@@ -420,14 +420,16 @@ def cmd_effects(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import build
-
+    # the folders, the engines and the JUnit file are refused before the report's pages load
+    # (pandas and matplotlib: a second of a refusal's 1.3 s)
     out = _folder("--out", args.out, cases.WORK / "reports", "report folder")
+    store, engines, junit = _store(args), _engines(args.engine), _junit(args)
+    from .report import build
     try:
-        return build(out=out, quick=args.quick, only=args.case, store=_store(args), jobs=args.jobs,
+        return build(out=out, quick=args.quick, only=args.case, store=store, jobs=args.jobs,
                      scheduler=args.scheduler, timeout=args.timeout, force=args.force, np=args.np,
-                     reuse=not args.no_cache, timing=args.timing, engines=_engines(args.engine),
-                     junit=_junit(args), as_json=args.json)
+                     reuse=not args.no_cache, timing=args.timing, engines=engines,
+                     junit=junit, as_json=args.json)
     except OSError as e:  # the disk filled up while the pages were written (after the rows were kept)
         if not e.filename or out.resolve() not in Path(e.filename).resolve().parents:
             raise
