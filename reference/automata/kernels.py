@@ -51,7 +51,7 @@ ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def ghost_row(fd, d, NW):
     """The ghost words of the row starting at flat word d: d = rotl(word d + nw), d + nw + 1 =
     rotr(word d + 1) (unsigned indices: no negative-index test)."""
@@ -61,7 +61,7 @@ def ghost_row(fd, d, NW):
     fd[d + NW + ONE] = (w >> ONE) | (w << S63)
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def row_sums(l, x, r):
     """(t, c, s0, s1): (t, c) = l + r, (s0, s1) = l + x + r, bitwise (words or u64x8 vectors)."""
     t = l ^ r
@@ -69,7 +69,7 @@ def row_sums(l, x, r):
     return t, c, t ^ x, c | (x & t)
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def sums(fs, o):
     """(t, c, s0, s1, x) at flat word o: x the word, l, r its neighbour words."""
     x = fs[o]
@@ -77,14 +77,14 @@ def sums(fs, o):
     return t, c, s0, s1, x
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def full_add(a, b, c):
     """(sum, carry) of three bits, bitwise: the carry-save adder both rules' sums are made of."""
     u = a ^ b
     return u ^ c, (a & b) | (c & u)
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def life(a0, a1, t, c, x, b0, b1):
     """B3/S23 from the 3-cell sums (a0, a1) above and (b0, b1) below, the 2-cell sum (t, c) of
     the row's own neighbours and the cells x: n = a + b + (t, c) mod 8 (n <= 8), next =
@@ -149,7 +149,7 @@ EIGHT = np.uint64(8)
 SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows stay in L1/L2
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def vsums(fs, o):
     """(t, c, s0, s1, x) of the vector of words o .. o + 7, its neighbours the vectors one word
     to the left and right (unaligned loads: measured faster here than lane shuffles)."""
@@ -174,12 +174,12 @@ def put(fd, d, k, v, first, last, NW):
         fd[d] = (w >> S63) | (w << ONE)
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def below(j, ny):
     return j + 1 if j + 1 < ny else 0
 
 
-@nb.njit(cache=True, inline="always", **FAST)
+@nb.njit(cache=True, **FAST)
 def vrow2(fs, o):
     """vsums of the two vectors at words o and o + 8."""
     return vsums(fs, o) + vsums(fs, o + EIGHT)
@@ -237,8 +237,12 @@ def band_life(src, dst, j0, j1):
     ops (5 for its row's sums, 14 for the rule) and 1 store, nothing recomputed; the ghosts
     from the strip's registers where one strip holds the whole row (nw = 16: the row's cost
     there), else from the words written, after each sub-band. Three strip variants inlined:
-    numba took 38 s to compile six (a variant for each strip with a row end), these about 20 s.
-    Otherwise band_rows."""
+    numba took 38 s to compile six (a variant for each strip with a row end). Only the strips
+    and put are inlined in numba's IR (inline="always": their constant row-end flags fold); the
+    small helpers (sums, life, ghost_row, ...) are plain compiled functions that LLVM inlines,
+    to the same machine code (each opcode of band_life's assembly within two of its count before),
+    in 13-14.5 s of compilation instead of 27-33 s (numba's IR inlining copied and typed their
+    bodies again at every call site). Otherwise band_rows."""
     ny, w = src.shape
     if (w - 2) % 8:
         band_rows(src, dst, j0, j1)
