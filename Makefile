@@ -16,10 +16,18 @@ $(VENV)/bin/python:
 
 $(STAMP): pyproject.toml | $(VENV)/bin/python
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV)/bin/python -m pip install --quiet -e '.[test]'
-	@# lifelib compiles a rule's C++ on its first use (35 s of one core): once here, not in a test
-	@# or a timed run; without g++ its peer is n/a (validate/adapters/lifelib_engine.py)
-	-command -v g++ >/dev/null && $(VENV)/bin/python -c 'from partival.validate.adapters.lifelib_engine import load_rules; load_rules("b3s23")' 2>&1 | tail -1
+	@# --no-compile: pip byte-compiles every module of every package it installs (40 of its 65 s
+	@# here: sympy's, vtk's, taichi's, ...); Python compiles the few that a run imports on their
+	@# first import instead, into the same __pycache__ folders
+	$(VENV)/bin/python -m pip install --quiet --no-compile -e '.[test]'
+	@# lifelib compiles a rule's C++ on its first use (~47 s of one core): once here, not in a test
+	@# or a timed run; without g++ its peer is n/a (validate/adapters/lifelib_engine.py). Beside it,
+	@# on the core it leaves idle, the costliest numba kernels compile into their disk cache
+	@# (partival.validate.warm: ~50 s of one core that the tests or the report would spend)
+	-if command -v g++ >/dev/null; then \
+	  $(VENV)/bin/python -m partival.validate.warm & \
+	  $(VENV)/bin/python -c 'from partival.validate.adapters.lifelib_engine import load_rules; load_rules("b3s23")' 2>&1 | tail -1; \
+	  wait; fi
 	touch $(STAMP)
 
 install: $(STAMP)

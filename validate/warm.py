@@ -1,0 +1,36 @@
+"""Fill numba's disk cache during set-up, on the core that lifelib's compile leaves idle.
+
+`make install` ends with two one-core jobs: lifelib compiling its C++ for b3s23 (~47 s of one
+core with g++) and this, beside it. Each case below runs once, quick, on the reference engine,
+and nothing is kept but what numba writes to its cache (the same files and signatures the tests
+and the report then load instead of compiling: a kernel is keyed by its argument types, and these
+are the shipped cases' own runs). The cases are those with the most compilation per second of
+running, ~50 s of one core on a 2-vCPU AMD EPYC (2026-12-25): the FHP and HPP bit-sliced kernels
+(34 s), the Life sweep down the rows (18 s). A case that fails here fails in the tests again,
+with its reason: here it only prints a line.
+
+  python -m partival.validate.warm [case ...]
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+CASES = ("lattice_gas.couette_fhp1", "lattice_gas.shear_hpp", "automata.soup_torus")
+
+
+def main(argv=None) -> int:
+    from . import adapters, cases
+    engine = adapters.get("reference")
+    for name in (argv if argv else CASES):
+        t0 = time.perf_counter()
+        try:
+            engine.run(cases.load(name, {}, True))
+            print(f"warm: {name} compiled and ran in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        except Exception as e:  # the tests report it; set-up goes on
+            print(f"warm: {name} failed ({type(e).__name__}: {e})", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
