@@ -169,6 +169,51 @@ def test_figures_are_drawn_in_parallel_after_the_pages_and_only_when_changed(tmp
     assert [p.read_text() for p in pngs[:2]] == ["figure 0", "changed"]
 
 
+def _starts_late(flag, worker):
+    """A figure worker's initializer: the first worker starts at once, the others 1.5 s later
+    (the first draws every figure meanwhile)."""
+    import os
+    import time
+    try:
+        os.close(os.open(flag, os.O_CREAT | os.O_EXCL))
+    except FileExistsError:
+        time.sleep(1.5)
+    worker()
+
+
+def test_a_figure_worker_still_starting_when_the_figures_are_done_ends_with_the_pool(tmp_path, monkeypatch):
+    """The pool ends on its sentinels, not by SIGTERM: under a parent whose SIGTERM handler only
+    notes the signal (as a library's or partival's own may), a worker forked by `with Pool` that
+    was still starting when the figures were drawn lost the pool's SIGTERM and waited on the
+    task queue's lock for ever (a fresh-clone make test hung here); it now reads its sentinel."""
+    import signal
+    from functools import partial
+
+    from partival.validate import interrupt
+    from partival.validate import report as R
+
+    def late():
+        raise AssertionError("the figure pool did not end within 30 s")  # (a TimeoutError, an OSError, join swallows)
+    monkeypatch.setattr(interrupt, "worker", partial(_starts_late, str(tmp_path / "first"), interrupt.worker))
+    pngs = [tmp_path / "f0.png", tmp_path / "f1.png"]  # two: one figure is drawn without a pool
+    R._DRAWS.update(defer=True, todo=[])
+    try:
+        for i, png in enumerate(pngs):
+            R._figure(partial(_write_png, png, f"figure {i}"), png, "test", i)
+    finally:
+        R._DRAWS["defer"] = False
+    old = signal.signal(signal.SIGTERM, lambda signum, frame: None)
+    alarm = signal.signal(signal.SIGALRM, lambda signum, frame: late())
+    signal.alarm(30)
+    try:
+        assert R._draw_figures(2) == 2
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, alarm)
+        signal.signal(signal.SIGTERM, old)
+    assert [p.read_text() for p in pngs] == ["figure 0", "figure 1"]
+
+
 def test_a_figure_is_not_redrawn_when_only_its_rows_provenance_changed(tmp_path):
     """Rows answered from the store carry reused/revision/computed_at: the same figure."""
     from functools import partial

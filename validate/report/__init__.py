@@ -494,9 +494,23 @@ def _draw_figures(jobs: int) -> int:
     n = len(todo)
     if jobs > 1 and n > 1 and "fork" in multiprocessing.get_all_start_methods():
         # the workers' signals as every worker's (interrupt.worker): forked, they would keep the main
-        # process's SIGTERM handler, and the pool's terminate at the end printed its traceback in each
-        with multiprocessing.get_context("fork").Pool(min(jobs, n), initializer=interrupt.worker) as pool:
+        # process's SIGTERM handler. They start with SIGINT and SIGTERM blocked (interrupt.deferred:
+        # none lands before the initializer has set what they do) and, once the figures are drawn,
+        # end on the pool's sentinels (close, join), not by SIGTERM: `with Pool` terminates, and a
+        # worker still starting when the figures were drawn got that SIGTERM before its initializer,
+        # where the handler it was forked with (one that only notes the signal) kept it alive, then
+        # waited on the task queue's lock for ever, the report with it (a fresh-clone make test hung
+        # in test_report, 2026-12-25; tests/test_report.py reproduces it).
+        with interrupt.deferred():
+            pool = multiprocessing.get_context("fork").Pool(min(jobs, n), initializer=interrupt.worker)
+        try:
             errors = pool.map(_draw_one, range(n), chunksize=1)
+            pool.close()
+        except BaseException:
+            pool.terminate()
+            raise
+        finally:
+            pool.join()
     else:
         errors = [_draw_one(i) for i in range(n)]
     for (_, png, mark, key), err in zip(todo, errors):
