@@ -21,6 +21,9 @@ for _opt in ("-runtime-memory-check-threshold=256", "-vectorize-memory-check-thr
 C1, C2, C3 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB), np.uint64(0x9E3779B97F4A7C15)
 CI = np.uint64(0xD1B54A32D192ED03)
 ONE, Z = np.uint64(1), np.uint64(0)
+# the sweeps' stream and collide flags and first time as typed values, not literals: numba compiles
+# a callee once for each combination of literal arguments (item_tri four times, each sweep three)
+NO, YES, T0 = np.bool_(False), np.bool_(True), np.int64(0)
 S63, S30, S27, S31 = np.uint64(63), np.uint64(30), np.uint64(27), np.uint64(31)
 ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
 ODD = np.uint64(0xAAAAAAAAAAAAAAAA)
@@ -445,14 +448,14 @@ def advance_tri(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, n
     aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
     nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_tri(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_tri(a, b, t0, NO, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        sweep_tri(b, a, t, YES, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
         ghost_rows(a, nblk)
         a, b = b, a
-    sweep_tri(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_tri(b, a, T0, YES, NO, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(a, nblk)
     return a, b
 
@@ -467,14 +470,14 @@ def advance_tri_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdi
     aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
     nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_tri_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_tri_par(a, b, t0, NO, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_tri_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        sweep_tri_par(b, a, t, YES, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
         ghost_rows(a, nblk)
         a, b = b, a
-    sweep_tri_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_tri_par(b, a, T0, YES, NO, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(a, nblk)
     return a, b
 
@@ -489,14 +492,14 @@ def advance_sq(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig, nw
     aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
     nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_sq(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_sq(a, b, t0, NO, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        sweep_sq(b, a, t, YES, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
         ghost_rows(a, nblk)
         a, b = b, a
-    sweep_sq(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_sq(b, a, T0, YES, NO, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(a, nblk)
     return a, b
 
@@ -511,14 +514,14 @@ def advance_sq_par(a, b, t0, n, seed, model, chir, solid, moving, fdig, nf, wdig
     aux = np.empty((1, a.shape[1], a.shape[2]), np.uint64)  # forcing bits of the flat loops
     nblk = offs.shape[0]
     step_keys(seed, t0, keys)
-    sweep_sq_par(a, b, t0, False, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_sq_par(a, b, t0, NO, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(b, nblk)
     for t in range(t0 + 1, t0 + n):
         step_keys(seed, t, keys)
-        sweep_sq_par(b, a, t, True, True, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+        sweep_sq_par(b, a, t, YES, YES, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
         ghost_rows(a, nblk)
         a, b = b, a
-    sweep_sq_par(b, a, 0, True, False, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
+    sweep_sq_par(b, a, T0, YES, NO, model, chir, keys, solid, moving, fdig, nf, wdig, nwd, dxs, offs, rest, acc, counts, aux, work)
     ghost_rows(a, nblk)
     return a, b
 
