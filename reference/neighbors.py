@@ -172,7 +172,7 @@ class Bins:
     `shape` (d,) bins per dimension."""
 
     def __init__(self, x, cutoff, box_lo, box_hi, periodic):
-        x = np.asarray(x, float)
+        x = np.ascontiguousarray(x, float)  # one compiled variant (C), not one a layout
         self.n, self.d = x.shape
         self.lo, self.hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
         self.periodic = np.asarray(periodic, bool)
@@ -251,7 +251,7 @@ def pairs_within(x, cutoff, box_lo, box_hi, periodic, radii=None, skin=0.0, comp
     largest r_i + r_j + skin). O(N) at fixed density: binning, counting sort, cumulative sum.
     compiled: the pair loop in numba (3D); else the numpy candidate arrays (same pairs).
     """
-    x = np.asarray(x, float)
+    x = np.ascontiguousarray(x, float)  # one compiled variant (C), not one a layout
     if len(x) < 2:
         return np.empty((0, 2), np.int64)
     bins = Bins(x, cutoff, box_lo, box_hi, periodic)

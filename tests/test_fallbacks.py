@@ -124,6 +124,7 @@ def test_a_model_declaring_an_unknown_kernel_code_is_refused(monkeypatch, effect
 @pytest.fixture
 def odd_material(monkeypatch):
     """An MPM material the reference has and the Taichi peer does not (registered for the test)."""
+    fx.load_all()  # the MPM terms register on import (a worker given only this file had none yet)
     spec = fx.TERMS[("mpm", "material")]["neo_hookean"]
     monkeypatch.setitem(fx.TERMS[("mpm", "material")], "mooney_rivlin",
                         dataclasses.replace(spec, model="mooney_rivlin"))
