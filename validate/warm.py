@@ -5,10 +5,10 @@ core with g++) and this, beside it. Each case below runs once, quick, on the ref
 and nothing is kept but what numba writes to its cache (the same files and signatures the tests
 and the report then load instead of compiling: a kernel is keyed by its argument types, and these
 are the shipped cases' own runs). The cases are those with the most compilation per second of
-running, ~45 s of one core on a 2-vCPU AMD EPYC (2026-12-25): the FHP and HPP bit-sliced kernels
+running, ~46 s of one core on a 2-vCPU AMD EPYC (2026-12-25): the FHP and HPP bit-sliced kernels
 (~19 s), the Life sweep down the rows (~9-18 s), the 2D SPH force loop of the chapter's model
-(~7 s) and MPM's P2G/G2P (~11 s). A case that fails here fails in the tests again, with its
-reason: here it only prints a line.
+(~7 s), MPM's P2G/G2P (~7-11 s) and the D2Q9 BGK run with walls (~5 s). A case that fails here
+fails in the tests again, with its reason: here it only prints a line.
 
   python -m partival.validate.warm [case ...]
 """
@@ -17,7 +17,8 @@ from __future__ import annotations
 import sys
 import time
 
-CASES = ("lattice_gas.couette_fhp1", "lattice_gas.shear_hpp", "automata.soup_torus", "sph.taylor_green", "mpm.bar")
+CASES = ("lattice_gas.couette_fhp1", "lattice_gas.shear_hpp", "automata.soup_torus", "sph.taylor_green", "mpm.bar",
+         "lbm.couette")
 
 
 def main(argv=None) -> int:
