@@ -153,10 +153,13 @@ def _push_boundary(g, x, y, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom):
 def _collide_stream(f, g, nx, ny, wp, wm, Fx, Fy, walls_y, walls_x, u_top, u_bottom):
     """g <- stream(collide(f)) on the lattice [:, :nx, :ny] of f, g (9, >= nx, >= ny) float64,
     ny >= 2. Interior rows take the branch-free path, the edges the wall/wrap path."""
-    for x in nb.prange(nx):
+    for xq in nb.prange(nx):
+        # int64 indices everywhere (prange's is unsigned, a constant 0 a literal): one compiled
+        # variant of each node function, not four
+        x, y0 = np.int64(xq), np.int64(0)
         edge = x == 0 or x == nx - 1
-        rho, o = _collide_node(f, x, 0, wp, wm, Fx, Fy)
-        _push_boundary(g, x, 0, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom)
+        rho, o = _collide_node(f, x, y0, wp, wm, Fx, Fy)
+        _push_boundary(g, x, y0, o, rho, nx, ny, walls_y, walls_x, u_top, u_bottom)
         if edge:
             for y in range(1, ny - 1):
                 rho, o = _collide_node(f, x, y, wp, wm, Fx, Fy)
