@@ -23,10 +23,11 @@ $(STAMP): pyproject.toml | $(VENV)/bin/python
 	@# lifelib compiles a rule's C++ on its first use (~47 s of one core): once here, not in a test
 	@# or a timed run; without g++ its peer is n/a (validate/adapters/lifelib_engine.py). Beside it,
 	@# on the core it leaves idle, the costliest numba kernels compile into their disk cache
-	@# (partival.validate.warm: ~50 s of one core that the tests or the report would spend)
+	@# (partival.validate.warm, up to ~46 s of one core that the tests or the report would spend;
+	@# it starts no further case once lifelib's build has ended)
 	-if command -v g++ >/dev/null; then \
-	  $(VENV)/bin/python -m partival.validate.warm & \
-	  $(VENV)/bin/python -c 'from partival.validate.adapters.lifelib_engine import load_rules; load_rules("b3s23")' 2>&1 | tail -1; \
+	  ( $(VENV)/bin/python -c 'from partival.validate.adapters.lifelib_engine import load_rules; load_rules("b3s23")' 2>&1 | tail -1 ) & \
+	  $(VENV)/bin/python -m partival.validate.warm --while $$!; \
 	  wait; fi
 	touch $(STAMP)
 

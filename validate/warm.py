@@ -10,7 +10,10 @@ running, ~46 s of one core on a 2-vCPU AMD EPYC (2026-12-25): the FHP and HPP bi
 (~7 s), MPM's P2G/G2P (~7-11 s) and the D2Q9 BGK run with walls (~5 s). A case that fails here
 fails in the tests again, with its reason: here it only prints a line.
 
-  python -m partival.validate.warm [case ...]
+  python -m partival.validate.warm [--while PID] [case ...]
+
+--while PID: start no further case once process PID has ended (lifelib's build: what runs
+after it runs alone, and the tests would spend the same core-seconds on two cores).
 """
 from __future__ import annotations
 
@@ -21,10 +24,27 @@ CASES = ("lattice_gas.couette_fhp1", "lattice_gas.shear_hpp", "automata.soup_tor
          "lbm.couette")
 
 
+def _alive(pid: int) -> bool:
+    """Whether process pid runs (an ended child its parent has not yet reaped is a zombie: not)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
+
+
 def main(argv=None) -> int:
     from . import adapters, cases
+    argv = list(argv or [])
+    beside = None
+    if argv[:1] == ["--while"] and len(argv) > 1 and argv[1].isdigit():
+        beside, argv = int(argv[1]), argv[2:]
     engine = adapters.get("reference")
-    for name in (argv if argv else CASES):
+    for name in (argv or CASES):
+        if beside is not None and not _alive(beside):
+            print(f"warm: process {beside} has ended; {name} and the rest compile where they are used",
+                  file=sys.stderr)
+            break
         t0 = time.perf_counter()
         try:
             engine.run(cases.load(name, {}, True))
