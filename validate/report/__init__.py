@@ -498,9 +498,9 @@ def _draw_figures(jobs: int) -> int:
         # none lands before the initializer has set what they do) and, once the figures are drawn,
         # end on the pool's sentinels (close, join), not by SIGTERM: `with Pool` terminates, and a
         # worker still starting when the figures were drawn got that SIGTERM before its initializer,
-        # where the handler it was forked with (one that only notes the signal) kept it alive, then
-        # waited on the task queue's lock for ever, the report with it (a fresh-clone make test hung
-        # in test_report, 2026-12-25; tests/test_report.py reproduces it).
+        # under a handler it was forked with that did not end it, then waited on the task queue's
+        # lock for ever, the report with it (a fresh-clone make test hung in test_report on
+        # 2026-12-25; tests/test_report.py reproduces it with a handler that only notes SIGTERM).
         with interrupt.deferred():
             pool = multiprocessing.get_context("fork").Pool(min(jobs, n), initializer=interrupt.worker)
         try:
