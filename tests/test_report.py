@@ -193,7 +193,7 @@ def test_a_figure_worker_still_starting_when_the_figures_are_done_ends_with_the_
     from partival.validate import report as R
 
     def late():
-        raise AssertionError("the figure pool did not end within 30 s")  # (a TimeoutError, an OSError, join swallows)
+        raise AssertionError("the figure pool did not end within 30 s")  # not TimeoutError: join swallows OSErrors
     monkeypatch.setattr(interrupt, "worker", partial(_starts_late, str(tmp_path / "first"), interrupt.worker))
     pngs = [tmp_path / "f0.png", tmp_path / "f1.png"]  # two: one figure is drawn without a pool
     R._DRAWS.update(defer=True, todo=[])

@@ -25,7 +25,8 @@ CASES = ("lattice_gas.couette_fhp1", "lattice_gas.shear_hpp", "automata.soup_tor
 
 
 def _alive(pid: int) -> bool:
-    """Whether process pid runs (an ended child its parent has not yet reaped is a zombie: not)."""
+    """Whether process pid runs (Linux /proc; an ended child its parent has not yet reaped is a
+    zombie: not running)."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
