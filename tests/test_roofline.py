@@ -43,6 +43,21 @@ def test_tighter_bound_is_named_and_fraction_at_most_one(copy_bw, ops):
             assert 0.0 <= b["fraction_of_bound"] <= 1.0 + 1e-12
 
 
+def test_instruction_bound_of_several_threads_counts_their_cores(monkeypatch):
+    """n threads on n cores can issue n cores' worth (the bound of a 2-thread row is not one core's);
+    threads beyond the CPUs this process may use add nothing."""
+    one = R.bound(1e9, 0.25, 64, "L2", 1e15, 19, 3e9, 512)
+    two = R.bound(1e9, 0.25, 64, "L2", 1e15, 19, 3e9, 512, cores=2)
+    assert two["instruction_bound_per_s"] == pytest.approx(2 * one["instruction_bound_per_s"])
+    assert (one["instruction_cores"], two["instruction_cores"]) == (1, 2)
+    m = R.Machine.__new__(R.Machine)
+    m.clock, m.bits, m.cache, m._bw = 3e9, 512, CACHE, {}
+    monkeypatch.setattr(m, "copy", lambda ws, threads: (1e15, 1e15))
+    monkeypatch.setattr(R, "usable_cpus", lambda: 2)
+    rates = {t: m.bound(1e9, 0.25, 2 ** 20, t, "life")["instruction_bound_per_s"] for t in (1, 2, 4)}
+    assert rates[2] == pytest.approx(2 * rates[1]) and rates[4] == pytest.approx(rates[2])
+
+
 def test_every_kernel_has_an_operation_count():
     assert set(R.OPS) >= {"life", "fhp1", "hpp"}
     assert R.OPS["life"] == 19  # the count in partival.reference.automata.kernels' docstring (band_life)

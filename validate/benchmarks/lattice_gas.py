@@ -168,7 +168,8 @@ def measure_large(model, n, threads, blocking=None):
 
 
 BOUND_COLUMNS = ["bound", "bound_per_s", "fraction_of_bound", "best_fraction_of_bound", "level",
-                 "copy_GB_per_s", "copy_median_GB_per_s", "memory_bound_per_s", "instruction_bound_per_s"]
+                 "copy_GB_per_s", "copy_median_GB_per_s", "memory_bound_per_s", "instruction_bound_per_s",
+                 "instruction_cores"]
 
 
 def add_bound(r, machine, kernel, rate_key="site_updates_per_s", best_key="best_per_s"):

@@ -15,7 +15,9 @@ tighter one is the roofline of that size:
                pipes x lanes / instructions per word x 64 sites a word, with lanes = SIMD bits /
                64 from the CPU flags (avx512f 512, avx2 256, else 128), pipes = VECTOR_PIPES
                and, where the CPU has AVX-512 (vpternlogq: any three-input boolean function in
-               one instruction), instructions >= ops / 2 (two binary ops fuse at most).
+               one instruction), instructions >= ops / 2 (two binary ops fuse at most); times
+               the cores the threads run on (a row of n threads on n cores can issue n cores'
+               worth: min(threads, the CPUs this process may use)).
 
 Clock: timed dependent chains x += x >> 17 in numba (a shift and an add a link, each one
 cycle of latency on any x86 core: 2 cycles a link), the fastest of many short ones (the
@@ -167,14 +169,24 @@ def instruction_rate(ops_per_word: float, clock: float, bits: int, pipes: int = 
 
 
 def bound(rate: float, bytes_per_site: float, sites_per_word: int, level: str, copy_bw: float,
-          ops_per_word: float, clock: float, bits: int, pipes: int = VECTOR_PIPES) -> dict:
+          ops_per_word: float, clock: float, bits: int, pipes: int = VECTOR_PIPES, cores: int = 1) -> dict:
     """The roofline of one row: rate (sites/s) against the memory bound of its level (copy_bw
-    B/s over bytes_per_site) and the instruction bound; the tighter one, named, and the fraction."""
+    B/s over bytes_per_site, measured on the row's threads) and the instruction bound of `cores`
+    cores; the tighter one, named, and the fraction."""
     memory = copy_bw / bytes_per_site
-    instr = instruction_rate(ops_per_word, clock, bits, pipes) * sites_per_word
+    instr = instruction_rate(ops_per_word, clock, bits, pipes) * sites_per_word * cores
     name, b = (f"{level} copy", memory) if memory <= instr else ("instruction", instr)
     return dict(bound=name, bound_per_s=b, memory_bound_per_s=memory, instruction_bound_per_s=instr,
-                fraction_of_bound=rate / b, level=level, copy_GB_per_s=copy_bw / 1e9)
+                fraction_of_bound=rate / b, level=level, copy_GB_per_s=copy_bw / 1e9, instruction_cores=cores)
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask; os.cpu_count() where there is none)."""
+    import os
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 class Machine:
@@ -198,7 +210,8 @@ class Machine:
     def bound(self, rate, bytes_per_site, ws_bytes, threads, kernel, sites_per_word=64) -> dict:
         level = level_of(ws_bytes, threads, self.cache)
         med, best = self.copy(ws_bytes, threads)
-        out = bound(rate, bytes_per_site, sites_per_word, level, best, OPS[kernel], self.clock, self.bits)
+        out = bound(rate, bytes_per_site, sites_per_word, level, best, OPS[kernel], self.clock, self.bits,
+                    cores=min(threads, usable_cpus()))
         out["copy_median_GB_per_s"] = med / 1e9
         return out
 
@@ -209,7 +222,8 @@ class Machine:
         return [f"roofline: the tighter of the memory bound (the copy bandwidth, fastest of repeats, of the "
                 f"level the working set fits in, measured by a copy of the same working set on the same "
                 f"threads) and the instruction bound (ops per word x 2 / ternary logic, {VECTOR_PIPES} "
-                f"vector pipes, {self.bits // 64} lanes from the CPU flags, clock {self.clock / 1e9:.2f} GHz "
+                f"vector pipes a core times the row's cores (its threads, at most {usable_cpus()} CPUs), "
+                f"{self.bits // 64} lanes from the CPU flags, clock {self.clock / 1e9:.2f} GHz "
                 f"from a timed dependent shift-add chain); bound names it, fraction_of_bound = rate / bound",
                 f"caches (sysfs): {c or 'unknown'}; ops per word: " + ", ".join(f"{k} {v:g}" for k, v in OPS.items()),
                 f"copy bandwidths (read + write) by working set: {bws}"]
