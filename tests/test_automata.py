@@ -413,6 +413,30 @@ def test_temporal_blocking_equals_plain_generations(rule, threads):
         assert np.array_equal(a, ref), f"states differ with blocking {blocking}"
 
 
+@pytest.mark.parametrize("threads", [1, 2])
+def test_vector_strided_tiles_equal_plain_generations(threads):
+    """B3/S23 where nx is a multiple of 4096 blocks in vector-strided tiles (kernels.tile_life:
+    rows transposed in and out by 8 x 8 blocks, ghost vectors): the plain generations' states
+    bit for bit, with tiles that wrap around the torus, a short last tile, tiles taller than
+    the lattice, passes that end mid-call; 4096 and 8192 columns (one and two transposed blocks
+    a row)."""
+    from partival.reference.automata import bitpack as K
+
+    born, keep, special = K.rule_masks((3,), (2, 3))
+    for ny, nx in ((23, 4096), (12, 8192)):
+        cells = P.soup((ny, nx), 0.5, np.random.default_rng(nx + ny))
+        ref = K.run_serial(K.pack(cells), K.spare(K.pack(cells)), 21, born, keep, special, None)[0]
+        for blocking in ((5, 3), (4, 8), (40, 4)):
+            a = K.pack(cells)
+            x, _ = K._tiles(a, *blocking, special)
+            assert x.shape[1] == a.shape[1] + 14 and x.ctypes.data % 64 == 0  # the vector-strided path
+            run = K.run_threaded if threads > 1 else K.run_serial
+            args = (threads,) if threads > 1 else ()
+            a, b = run(a, K.spare(a), 13, born, keep, special, *args, blocking=blocking)
+            a, b = run(a, b, 8, born, keep, special, *args, blocking=blocking)
+            assert np.array_equal(a, ref), f"states differ at {ny} x {nx} with blocking {blocking}"
+
+
 @pytest.mark.parametrize("ny, nx", [(9, 512), (70, 1024), (200, 1536), (67, 2048)])
 def test_vector_sweep_equals_the_row_groups_on_any_band_of_rows(ny, nx):
     """kernels.band_life's sweep down the rows (nx a multiple of 512) writes exactly the rows

@@ -36,9 +36,21 @@ def _blocking(a, b, blocking):
     return blocking
 
 
-def _tiles(a, band_rows, depth):
-    return (np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64),
-            np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64))
+def _tiles(a, band_rows, depth, special=False):
+    """The two buffers of a thread's tiles: (band_rows + 2 depth, nw + 2) words, or for B3/S23
+    where nw % 64 == 0 (nx a multiple of 4096) the vector-strided rows of kernels.tile_life,
+    (band_rows + 2 depth, nw + 16) words, 64-byte aligned (its loads are whole cache lines)."""
+    nw = a.shape[1] - 2
+    if not (special and nw % 64 == 0):
+        return (np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64),
+                np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64))
+    shape = (band_rows + 2 * depth, nw + 16)
+    out = []
+    for _ in range(2):
+        buf = np.empty(shape[0] * shape[1] + 8, np.uint64)
+        off = (-buf.ctypes.data % 64) // 8
+        out.append(buf[off:off + shape[0] * shape[1]].reshape(shape))
+    return tuple(out)
 
 
 def _chunk(a) -> int:
@@ -57,7 +69,7 @@ def run_serial(a, b, n, born, keep, special, blocking="auto"):
     blocking = _blocking(a, b, blocking)
     if blocking:
         band_rows, depth = blocking
-        x, y = _tiles(a, band_rows, depth)
+        x, y = _tiles(a, band_rows, depth, special)
         for k in range(0, n, depth):
             kernels()["tiles_pass"](a, b, min(depth, n - k), 0, a.shape[0], band_rows, born, keep, special,
                                     buf, x, y)
@@ -91,7 +103,7 @@ def run_threaded(a, b, n, born, keep, special, threads, blocking="auto"):
         src, dst = a, b
         if blocking:  # a pass of up to depth generations over the thread's tiles, then the barrier
             band_rows, depth = blocking
-            x, y = _tiles(a, band_rows, depth)
+            x, y = _tiles(a, band_rows, depth, special)
             for g in range(0, n, depth):
                 tiles_pass(src, dst, min(depth, n - g), edges[k], edges[k + 1], band_rows, born, keep,
                            special, buf, x, y)

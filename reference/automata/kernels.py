@@ -45,7 +45,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .simd import lane, load_acquire, sched_yield, store_release, vload, vstore
+from .simd import ghost_left, ghost_right, lane, load_acquire, sched_yield, store_release, transpose8, vload, vstore
 
 ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
@@ -150,11 +150,12 @@ SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows st
 
 
 @nb.njit(cache=True, **FAST)
-def vsums(fs, o):
-    """(t, c, s0, s1, x) of the vector of words o .. o + 7, its neighbours the vectors one word
-    to the left and right (unaligned loads: measured faster here than lane shuffles)."""
+def vsums(fs, o, D):
+    """(t, c, s0, s1, x) of the vector of words o .. o + 7, its neighbours the vectors D words
+    to the left and right: D = 1 in the word-strided lattice (unaligned loads: measured faster
+    here than lane shuffles), 8 in the vector-strided tiles of tile_life (aligned loads)."""
     x = vload(fs, o)
-    t, c, s0, s1 = row_sums(vload(fs, o - ONE), x, vload(fs, o + ONE))
+    t, c, s0, s1 = row_sums(vload(fs, o - D), x, vload(fs, o + D))
     return t, c, s0, s1, x
 
 
@@ -180,36 +181,37 @@ def below(j, ny):
 
 
 @nb.njit(cache=True, **FAST)
-def vrow2(fs, o):
+def vrow2(fs, o, D):
     """vsums of the two vectors at words o and o + 8."""
-    return vsums(fs, o) + vsums(fs, o + EIGHT)
+    return vsums(fs, o, D) + vsums(fs, o + EIGHT, D)
 
 
 @nb.njit(cache=True, inline="always", **FAST)
-def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last):
+def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last, D):
     """Output rows j0 <= j < j1 of the two vectors at words k and k + 8 (first: k = 1; last: k + 15
     = nw), going down the rows with the sums of the rows above (A, a), at (t c x P, u d y p) and
     below in registers: each row loaded and summed once. Unrolled by three, so that the window
-    moves by renaming registers rather than copying them; jm is the row above j0."""
-    _, _, A0, A1, _, _, _, a0, a1, _ = vrow2(fs, np.uint64(jm) * UW + k)
-    t, c, P0, P1, x, u, d, p0, p1, y = vrow2(fs, np.uint64(j0) * UW + k)
+    moves by renaming registers rather than copying them; jm is the row above j0; D the distance
+    of a word's row neighbours (vsums)."""
+    _, _, A0, A1, _, _, _, a0, a1, _ = vrow2(fs, np.uint64(jm) * UW + k, D)
+    t, c, P0, P1, x, u, d, p0, p1, y = vrow2(fs, np.uint64(j0) * UW + k, D)
     j = j0
     while j + 3 <= j1:
         r = np.uint64(j) * UW
-        tq, cq, Q0, Q1, xq, uq, dq, q0, q1, yq = vrow2(fs, np.uint64(below(j, ny)) * UW + k)
+        tq, cq, Q0, Q1, xq, uq, dq, q0, q1, yq = vrow2(fs, np.uint64(below(j, ny)) * UW + k, D)
         put(fd, r, k, life(A0, A1, t, c, x, Q0, Q1), first, False, NW)
         put(fd, r, k + EIGHT, life(a0, a1, u, d, y, q0, q1), False, last, NW)
-        tr, cr, R0, R1, xr, ur, dr, r0, r1, yr = vrow2(fs, np.uint64(below(j + 1, ny)) * UW + k)
+        tr, cr, R0, R1, xr, ur, dr, r0, r1, yr = vrow2(fs, np.uint64(below(j + 1, ny)) * UW + k, D)
         put(fd, r + UW, k, life(P0, P1, tq, cq, xq, R0, R1), first, False, NW)
         put(fd, r + UW, k + EIGHT, life(p0, p1, uq, dq, yq, r0, r1), False, last, NW)
-        t, c, S0, S1, x, u, d, s0, s1, y = vrow2(fs, np.uint64(below(j + 2, ny)) * UW + k)
+        t, c, S0, S1, x, u, d, s0, s1, y = vrow2(fs, np.uint64(below(j + 2, ny)) * UW + k, D)
         put(fd, r + UW + UW, k, life(Q0, Q1, tr, cr, xr, S0, S1), first, False, NW)
         put(fd, r + UW + UW, k + EIGHT, life(q0, q1, ur, dr, yr, s0, s1), False, last, NW)
         A0, A1, a0, a1, P0, P1, p0, p1 = R0, R1, r0, r1, S0, S1, s0, s1
         j += 3
     while j < j1:
         r = np.uint64(j) * UW
-        tn, cn, N0, N1, xn, un, dn, n0, n1, yn = vrow2(fs, np.uint64(below(j, ny)) * UW + k)
+        tn, cn, N0, N1, xn, un, dn, n0, n1, yn = vrow2(fs, np.uint64(below(j, ny)) * UW + k, D)
         put(fd, r, k, life(A0, A1, t, c, x, N0, N1), first, False, NW)
         put(fd, r, k + EIGHT, life(a0, a1, u, d, y, n0, n1), False, last, NW)
         A0, A1, a0, a1 = P0, P1, p0, p1
@@ -220,10 +222,10 @@ def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last):
 @nb.njit(cache=True, inline="always", **FAST)
 def strip1(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last):
     """The same for one vector at word k (a row of one vector, or the odd last one)."""
-    _, _, A0, A1, _ = vsums(fs, np.uint64(jm) * UW + k)
-    t, c, P0, P1, x = vsums(fs, np.uint64(j0) * UW + k)
+    _, _, A0, A1, _ = vsums(fs, np.uint64(jm) * UW + k, ONE)
+    t, c, P0, P1, x = vsums(fs, np.uint64(j0) * UW + k, ONE)
     for j in range(j0, j1):
-        tn, cn, N0, N1, xn = vsums(fs, np.uint64(below(j, ny)) * UW + k)
+        tn, cn, N0, N1, xn = vsums(fs, np.uint64(below(j, ny)) * UW + k, ONE)
         put(fd, np.uint64(j) * UW, k, life(A0, A1, t, c, x, N0, N1), first, last, NW)
         A0, A1 = P0, P1
         t, c, P0, P1, x = tn, cn, N0, N1, xn
@@ -254,11 +256,11 @@ def band_life(src, dst, j0, j1):
         je = min(jb + SUBBAND, j1)
         jm = jb - 1 if jb > 0 else ny - 1
         if nv == 2:  # 1024 columns: one strip holds both row ends, the ghosts from its registers
-            strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True)
+            strip2(fs, fd, ONE, jm, jb, je, ny, UW, NW, True, True, ONE)
             continue
         m = 0
         while m + 2 <= nv:
-            strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
+            strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE)
             m += 2
         if m < nv:
             strip1(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)
@@ -336,30 +338,95 @@ def band(src, dst, j0, j1, born, keep, special, buf):
         band_rule(src, dst, j0, j1, buf, born, keep)
 
 
+# --- vector-strided tiles (temporal blocking of B3/S23, nw % 64 == 0) --------------------------
+# A tile row is (8 ghost words, nw words, 8 ghost words), its words vector-strided: word 8 + 8 v +
+# l holds the lattice's word 1 + l nv + v (nv = nw / 8 vectors a row), i.e. bit b of lane l of
+# vector v is column b nw + l nv + v. A cell's row neighbours are then the same bit and lane of
+# vectors v - 1 and v + 1, aligned loads with no word shared between vectors (the lattice's
+# word-strided rows need two unaligned loads a vector, each across two cache lines at 16384
+# columns), and the row ends meet through two ghost vectors (simd.ghost_left / ghost_right).
+# Measured on a tile of 144 x 16384 (16 generations, one thread): the sweep 0.096 against
+# 0.128 ms a pass, the copies in and out (8 x 8 transposes) 0.013 against 0.0075 ms.
+
+@nb.njit(cache=True, **FAST)
+def tile_life(src, dst, j0, j1):
+    """band_life on vector-strided tile rows ((L, nw + 16) words): strips of two vectors down
+    sub-bands of SUBBAND rows, then each row's ghost vectors from its first and last vectors."""
+    ny, w = src.shape
+    NW, UW = np.uint64(w - 16), np.uint64(w)
+    fs, fd = src.reshape(ny * w), dst.reshape(ny * w)
+    nv = (w - 16) // 8
+    for jb in range(j0, j1, SUBBAND):
+        je = min(jb + SUBBAND, j1)
+        jm = jb - 1 if jb > 0 else ny - 1
+        for m in range(0, nv, 2):
+            strip2(fs, fd, np.uint64(8 + 8 * m), jm, jb, je, ny, UW, NW, False, False, EIGHT)
+        for j in range(jb, je):
+            d = np.uint64(j) * UW
+            vstore(fd, d, ghost_left(vload(fd, d + NW)))
+            vstore(fd, d + EIGHT + NW, ghost_right(vload(fd, d + EIGHT)))
+
+
+@nb.njit(cache=True, **FAST)
+def tile_row_in(fa, A, fx, X, NW, NV):
+    """The lattice row at flat word A (its left ghost) into the tile row at flat word X: the
+    words by 8 x 8 transposes, the ghost vectors from the lattice's words and ghosts."""
+    for v in range(0, NV, EIGHT):
+        transpose8(fa, A + ONE + v, NV, fx, X + EIGHT + EIGHT * v, EIGHT)
+    fx[X] = fa[A]
+    for l in range(ONE, EIGHT):
+        fx[X + l] = fa[A + l * NV]
+        fx[X + EIGHT + NW + l - ONE] = fa[A + ONE + l * NV]
+    fx[X + EIGHT + NW + EIGHT - ONE] = fa[A + NW + ONE]
+
+
+@nb.njit(cache=True, **FAST)
+def tile_row_out(fx, X, fa, A, NW, NV):
+    """The tile row at flat word X back into the lattice row at A, with its two ghost words."""
+    for v in range(0, NV, EIGHT):
+        transpose8(fx, X + EIGHT + EIGHT * v, EIGHT, fa, A + ONE + v, NV)
+    fa[A] = fx[X]
+    fa[A + NW + ONE] = fx[X + EIGHT + NW + EIGHT - ONE]
+
+
 @nb.njit(cache=True, nogil=True)
 def tiles_pass(a, b, m, i_lo, i_hi, band_rows, born, keep, special, buf, x, y):
     """m generations of rows i_lo <= i < i_hi of a into b by temporal blocking (Wellein et al.
     2009): each tile of band_rows rows and m rows of halo a side is copied into x, y ((band_rows
-    + 2 depth, nw + 2) words, depth >= m), advanced m generations there, the valid rows
-    shrinking by one a side a generation (the tile's own wrap-around makes its edge rows wrong;
-    they are never copied back), and its band copied back: the lattice streams from memory once
-    for m generations, the tile from the caches."""
+    + 2 depth, nw + 2) words, depth >= m; or (band_rows + 2 depth, nw + 16), vector-strided, for
+    B3/S23: tile_life), advanced m generations there, the valid rows shrinking by one a side a
+    generation (the tile's own wrap-around makes its edge rows wrong; they are never copied
+    back), and its band copied back: the lattice streams from memory once for m generations, the
+    tile from the caches."""
     ny, w = a.shape
+    vector = x.shape[1] == w + 14
+    NW, UW, XW = np.uint64(w - 2), np.uint64(w), np.uint64(x.shape[1])
+    fa, fb, fx = a.reshape(ny * w), b.reshape(ny * w), x.reshape(x.size)
     for i0 in range(i_lo, i_hi, band_rows):
         own = min(band_rows, i_hi - i0)
         L = own + 2 * m
         for l in range(L):
             r = (i0 - m + l) % ny
-            for k in range(w):
-                x[l, k] = a[r, k]
+            if vector:
+                tile_row_in(fa, np.uint64(r) * UW, fx, np.uint64(l) * XW, NW, NW // EIGHT)
+            else:
+                for k in range(w):
+                    x[l, k] = a[r, k]
         p, q = x[:L], y[:L]
         for s in range(m):
-            band(p, q, s + 1, L - s - 1, born, keep, special, buf)
+            if vector:
+                tile_life(p, q, s + 1, L - s - 1)
+            else:
+                band(p, q, s + 1, L - s - 1, born, keep, special, buf)
             p, q = q, p
+        fp = p.reshape(p.size)
         for l in range(m, m + own):
             r = (i0 - m + l) % ny
-            for k in range(w):
-                b[r, k] = p[l, k]
+            if vector:
+                tile_row_out(fp, np.uint64(l) * XW, fb, np.uint64(r) * UW, NW, NW // EIGHT)
+            else:
+                for k in range(w):
+                    b[r, k] = p[l, k]
 
 
 @nb.njit(cache=True, nogil=True)

@@ -13,7 +13,9 @@ two 256-bit ones (AVX2), four 128-bit ones (SSE, NEON). The same inline function
 (its full adders and the B3/S23 formula) then run on scalars and on vectors alike.
 
 vload/vstore: words i .. i + 7 of a 1-D uint64 array (any alignment; no bounds check: the
-caller keeps i + 7 inside the array); lane(v, i): word i of v as a uint64.
+caller keeps i + 7 inside the array); lane(v, i): word i of v as a uint64. For the vector-strided
+rows of the temporal-blocking tiles (kernels.tile_life): ghost_left / ghost_right (a lane shift
+and a one-bit rotation, two instructions) and transpose8 (an 8 x 8 block of words, 24 shuffles).
 """
 from __future__ import annotations
 
@@ -107,6 +109,67 @@ for _op, _name in ((operator.and_, "and_"), (operator.or_, "or_"), (operator.xor
 def _ov_invert(a):
     if a is u64x8:
         return lambda a: _invert(a)
+
+
+_I32x8 = ir.VectorType(ir.IntType(32), LANES)
+
+
+def _shuffle(builder, a, b, mask):
+    """Lanes of the concatenation (a, b) picked by mask (0-7: a's, 8-15: b's)."""
+    return builder.shuffle_vector(a, b, ir.Constant(_I32x8, mask))
+
+
+def _rotate(builder, v, left):
+    one, s63 = ir.Constant(_VT, [1] * LANES), ir.Constant(_VT, [63] * LANES)
+    if left:
+        return builder.or_(builder.shl(v, one), builder.lshr(v, s63))
+    return builder.or_(builder.lshr(v, one), builder.shl(v, s63))
+
+
+@intrinsic
+def ghost_left(typingctx, v):
+    """(rotl(v[7], 1), v[0], ..., v[6]): lane l holds the left neighbours of lane l + 1's cells
+    (and, rotated a bit, of lane 0's), the left ghost of a vector-strided row whose last vector is v."""
+    def codegen(context, builder, sig, args):
+        return _shuffle(builder, args[0], _rotate(builder, args[0], True), [15, 0, 1, 2, 3, 4, 5, 6])
+    return u64x8(v), codegen
+
+
+@intrinsic
+def ghost_right(typingctx, v):
+    """(v[1], ..., v[7], rotr(v[0], 1)): the right ghost of a vector-strided row whose first vector is v."""
+    def codegen(context, builder, sig, args):
+        return _shuffle(builder, args[0], _rotate(builder, args[0], False), [1, 2, 3, 4, 5, 6, 7, 8])
+    return u64x8(v), codegen
+
+
+@intrinsic
+def transpose8(typingctx, src, s0, ss, dst, d0, ds):
+    """dst[d0 + j ds + i] = src[s0 + i ss + j] for i, j < 8 (1-D uint64 arrays, uint64 offsets and
+    strides): eight loads, the 8 x 8 block transposed in registers (pairs of words, then of 128-
+    and 256-bit halves: 24 shuffles), eight stores."""
+    def codegen(context, builder, sig, args):
+        sa, off, ss_, da, doff, ds_ = args
+        rows = []
+        for _ in range(LANES):
+            rows.append(builder.load(_address(context, builder, sig.args[0], sa, off), align=8))
+            off = builder.add(off, ss_)
+        even, odd = [0, 8, 2, 10, 4, 12, 6, 14], [1, 9, 3, 11, 5, 13, 7, 15]
+        a = []
+        for i in range(0, LANES, 2):
+            a += [_shuffle(builder, rows[i], rows[i + 1], even), _shuffle(builder, rows[i], rows[i + 1], odd)]
+        lo, hi = [0, 1, 8, 9, 4, 5, 12, 13], [2, 3, 10, 11, 6, 7, 14, 15]
+        b = [None] * LANES
+        for g in (0, 4):
+            b[g], b[g + 1] = _shuffle(builder, a[g], a[g + 2], lo), _shuffle(builder, a[g + 1], a[g + 3], lo)
+            b[g + 2], b[g + 3] = _shuffle(builder, a[g], a[g + 2], hi), _shuffle(builder, a[g + 1], a[g + 3], hi)
+        for j in range(LANES):
+            half = [0, 1, 2, 3, 8, 9, 10, 11] if j < 4 else [4, 5, 6, 7, 12, 13, 14, 15]
+            out = _shuffle(builder, b[j % 4], b[j % 4 + 4], half)
+            builder.store(out, _address(context, builder, sig.args[3], da, doff), align=8)
+            doff = builder.add(doff, ds_)
+        return context.get_dummy_value()
+    return types.none(src, s0, ss, dst, d0, ds), codegen
 
 
 # --- a barrier between threads inside compiled code ---------------------------------------------
