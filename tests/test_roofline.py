@@ -52,10 +52,27 @@ def test_instruction_bound_of_several_threads_counts_their_cores(monkeypatch):
     assert (one["instruction_cores"], two["instruction_cores"]) == (1, 2)
     m = R.Machine.__new__(R.Machine)
     m.clock, m.bits, m.cache, m._bw = 3e9, 512, CACHE, {}
-    monkeypatch.setattr(m, "copy", lambda ws, threads: (1e15, 1e15))
+    monkeypatch.setattr(m, "copy", lambda ws, threads, again=False: (1e15, 1e15))
     monkeypatch.setattr(R, "usable_cpus", lambda: 2)
     rates = {t: m.bound(1e9, 0.25, 2 ** 20, t, "life")["instruction_bound_per_s"] for t in (1, 2, 4)}
     assert rates[2] == pytest.approx(2 * rates[1]) and rates[4] == pytest.approx(rates[2])
+
+
+def test_copy_bound_sampled_again_keeps_the_best_sample(monkeypatch):
+    """A copy bound sampled before a kernel's timing and again after it keeps the sample with the
+    higher best (a slow moment during one burst of copies must not lower the bound); a plain
+    lookup measures only once."""
+    samples = iter([(5e10, 8e10), (9e10, 1.2e11), (4e10, 6e10)])
+    monkeypatch.setattr(R, "copy_bandwidth", lambda *a, **k: next(samples))
+    m = R.Machine.__new__(R.Machine)
+    m.quick, m.clock, m.bits, m.cache, m._bw, m._samples = True, 3e9, 512, CACHE, {}, {}
+    assert m.copy(2 ** 20, 1) == (5e10, 8e10)
+    assert m.copy(2 ** 20, 1) == (5e10, 8e10)  # memoised
+    m.sample(2 ** 20, 1)
+    assert m.copy(2 ** 20, 1) == (9e10, 1.2e11)
+    b = m.bound(1e11, 0.25, 2 ** 20, 1, "life")  # samples once more (6e10): the best stays
+    assert b["copy_GB_per_s"] == pytest.approx(120.0) and m._samples[(2 ** 20, 1)] == 3
+    assert "best of 3 samples" in m.notes()[2]
 
 
 def test_every_kernel_has_an_operation_count():

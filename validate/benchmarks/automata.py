@@ -79,7 +79,7 @@ def check_identity():
     return True
 
 
-def life_rows(n, gens, threads, repeats, lut=True, blockings=(None,)):
+def life_rows(n, gens, threads, repeats, lut=True, blockings=(None,), machine=None):
     """Bit-packed rows at n^2 for each thread count and blocking (None: a sweep a generation;
     (band rows, depth): temporal blocking, bitpack.run_serial, asserted equal to the plain
     generations first), each with its working set (both buffers; blocked: the tiles) and,
@@ -106,6 +106,8 @@ def life_rows(n, gens, threads, repeats, lut=True, blockings=(None,)):
                 tiles = th * 2 * K._tiles(eng.a, *bl, eng.special)[0].nbytes
                 row.update(engine="reference bit-packed, temporal blocking (numba)", working_set_MiB=tiles / 2 ** 20,
                            blocking=f"{bl[0]} rows x {bl[1]} generations a pass", sweeps_per_pass=bl[1])
+            if machine is not None:  # the bound's copy sampled before the timing, again after it
+                machine.sample(row["working_set_MiB"] * 2 ** 20, th)
             med, best = _timed(lambda: eng.advance(g), repeats)
             rows.append(dict(row, cell_updates_per_s=n * n * g / med, best_per_s=n * n * g / best))
     if not lut:
@@ -211,17 +213,18 @@ def automata_benchmark(quick: bool) -> dict:
     gens = 64 if quick else 400
     bw = {t: bandwidth(t, 64 if quick else 1024) for t in threads}
     machine = Machine(quick)
-    rows, cells = life_rows(n, gens, threads, 3 if quick else 5)
+    rows, cells = life_rows(n, gens, threads, 3 if quick else 5, machine=machine)
     if not quick:  # in the caches (L2 / L3) and beyond them: every size its own bound
         from partival.reference.automata.bitpack import BLOCKING
 
-        rows += life_rows(1024, int(n * n * gens / 1024 ** 2), threads, 5, lut=False)[0]
+        rows += life_rows(1024, int(n * n * gens / 1024 ** 2), threads, 5, lut=False, machine=machine)[0]
         rows += life_rows(LARGE, max(4, int(n * n * gens / LARGE ** 2)), threads, 5, lut=False,
-                          blockings=(None, BLOCKING))[0]
+                          blockings=(None, BLOCKING), machine=machine)[0]
     rows.append(lifelib_row(cells, 16 if quick else 64, 1 if quick else 3))
     rows.append(golly_row(cells, 5 if quick else 20, 25 if quick else 120))
     rows += margolus_rows(256 if quick else 1024, 4 if quick else 16)
-    for r in lattice_gas_rows("hpp", 1024, threads[:1], True) + lattice_gas_rows("fhp1", 1024, threads[:1], True):
+    for r in (lattice_gas_rows("hpp", 1024, threads[:1], True, machine)
+              + lattice_gas_rows("fhp1", 1024, threads[:1], True, machine)):
         rows.append(dict(model=f"lattice gas {r['model'].upper()}", engine=f"reference {r['implementation']}",
                          size=r["size"], threads=r["threads"], cell_updates_per_s=r["site_updates_per_s"],
                          best_per_s=r["best_per_s"], bytes_per_cell=r["bytes_per_site"], kernel=r["model"],

@@ -81,8 +81,12 @@ def _rate(engine, steps, repeats, threads=1, counts=None):
     return float(np.median(times)), float(np.min(times)), float(np.median(cpu)), float(np.median(busy))
 
 
-def _bit_row(model, n, th, eng, steps, repeats, **extra):
-    """A bit-sliced row: `steps` steps of eng timed `repeats` times (see _rate)."""
+def _bit_row(model, n, th, eng, steps, repeats, machine=None, **extra):
+    """A bit-sliced row: `steps` steps of eng timed `repeats` times (see _rate); machine: a
+    roofline.Machine that samples the row's copy bound just before the timing (and again when
+    the bound is taken, after it)."""
+    if machine is not None:
+        machine.sample(extra.get("tile_MiB", 0) * 2 ** 20 or eng.a.nbytes + eng.b.nbytes, th)
     med, best, cpu, busy = _rate(eng, steps, repeats, th)
     work = n * n * steps
     extra.setdefault("implementation", "bit-sliced (numba)")
@@ -101,8 +105,9 @@ def soup(system, rng):
     return np.where(system.solid, 0, c & bits).astype(np.uint8)
 
 
-def measure(model, n, threads, quick):
-    """Rows for one model and size: LUT (1 thread) and bit-sliced at each thread count."""
+def measure(model, n, threads, quick, machine=None):
+    """Rows for one model and size: LUT (1 thread) and bit-sliced at each thread count (machine:
+    see _bit_row)."""
     sc = _scene(model, n)
     sys_ = lg.System(sc)
     cells = soup(sys_, np.random.default_rng(0))
@@ -126,12 +131,12 @@ def measure(model, n, threads, quick):
         # the same with per-row link counts accumulated every step (what the cases run)
         counts = np.zeros((2, sys_.lat.nbits, n), np.int64)
         cmed = _rate(eng, steps, 3, th, counts)[0]
-        rows.append(_bit_row(model, n, th, eng, steps, 3 if quick else 5,
+        rows.append(_bit_row(model, n, th, eng, steps, 3 if quick else 5, machine,
                              with_counts_per_s=sites * steps / cmed, identical=same))
     return rows
 
 
-def measure_large(model, n, threads, blocking=None):
+def measure_large(model, n, threads, blocking=None, machine=None):
     """Bit-sliced rows at a size beyond the caches (the memory-bound case), from a random state
     (occupation 1/4 a link) built directly as planes: the look-up table and the uint8 initial
     state would need gigabytes there. The kernels are those asserted identical to the look-up
@@ -145,7 +150,8 @@ def measure_large(model, n, threads, blocking=None):
     rows, steps = [], max(4, int(REPEAT / (n * n)))
     for th in threads:
         rows.append(_bit_row(model, n, th, lg.BitEngine(sys_, None, 7, th, planes=planes, blocking=None),
-                             steps, 5, with_counts_per_s=None, identical="kernels checked at the smaller sizes"))
+                             steps, 5, machine, with_counts_per_s=None,
+                             identical="kernels checked at the smaller sizes"))
         if not blocking:
             continue
         band, depth = blocking
@@ -159,7 +165,7 @@ def measure_large(model, n, threads, blocking=None):
         tile_bytes = 2 * th * blocked.a.shape[0] * blocked.nblk * (band + 2 * depth + 2) * blocked.a.shape[2] * 8
         # n steps are n + 1 sweeps (collide first, stream last): whole passes of depth sweeps
         whole = -(-(steps + 1) // depth) * depth - 1
-        rows.append(_bit_row(model, n, th, blocked, whole, 5, with_counts_per_s=None,
+        rows.append(_bit_row(model, n, th, blocked, whole, 5, machine, with_counts_per_s=None,
                              identical=same, blocking=f"{band} block-rows x {depth} sweeps a pass",
                              sweeps_per_pass=depth, tile_MiB=tile_bytes / 2 ** 20,
                              halo_overhead=(depth - 1) / band,
@@ -220,9 +226,9 @@ def lattice_gas_benchmark(quick: bool) -> dict:
     rows = []
     for model in MODELS:
         for n in sizes:
-            rows += measure(model, n, threads, quick)
+            rows += measure(model, n, threads, quick, machine)
         if not quick:
-            rows += measure_large(model, LARGE, threads, lg.BitEngine.BLOCKING)
+            rows += measure_large(model, LARGE, threads, lg.BitEngine.BLOCKING, machine)
     for r in rows:
         if r["bytes_per_site"]:
             r["memory_GB_per_s"] = r["bytes_per_site"] * r["site_updates_per_s"] / 1e9

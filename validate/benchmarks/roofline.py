@@ -198,18 +198,30 @@ class Machine:
         self.clock = clock_hz(repeats=20 if quick else 60)
         self.bits = simd_bits()
         self.cache = caches()
-        self._bw = {}
+        self._bw, self._samples = {}, {}
 
-    def copy(self, ws_bytes: float, threads: int) -> tuple:
+    def copy(self, ws_bytes: float, threads: int, again: bool = False) -> tuple:
+        """(median, best) copy bandwidth of a working set on `threads` threads, measured once, or
+        once more with `again` (a sample before a kernel's timing and one after it, so that the
+        bound's repeats bracket the kernel's: on a shared machine one short burst of copies can
+        fall in a slow moment, and a bound must hold for the whole run). The best and the median
+        kept are those of the sample with the higher best."""
         key = (int(ws_bytes), threads)
-        if key not in self._bw:
-            self._bw[key] = copy_bandwidth(ws_bytes, threads, 5 if self.quick else 9,
-                                           3e7 if self.quick else max(2e8, 4 * ws_bytes))
+        if key not in self._bw or again:
+            m = copy_bandwidth(ws_bytes, threads, 5 if self.quick else 9,
+                               3e7 if self.quick else max(2e8, 4 * ws_bytes))
+            self._samples[key] = self._samples.get(key, 0) + 1
+            if key not in self._bw or m[1] > self._bw[key][1]:
+                self._bw[key] = m
         return self._bw[key]
+
+    def sample(self, ws_bytes: float, threads: int) -> None:
+        """A copy sample of this working set now (call it before timing a kernel on it)."""
+        self.copy(ws_bytes, threads, again=True)
 
     def bound(self, rate, bytes_per_site, ws_bytes, threads, kernel, sites_per_word=64) -> dict:
         level = level_of(ws_bytes, threads, self.cache)
-        med, best = self.copy(ws_bytes, threads)
+        med, best = self.copy(ws_bytes, threads, again=True)
         out = bound(rate, bytes_per_site, sites_per_word, level, best, OPS[kernel], self.clock, self.bits,
                     cores=min(threads, usable_cpus()))
         out["copy_median_GB_per_s"] = med / 1e9
@@ -217,11 +229,12 @@ class Machine:
 
     def notes(self) -> list:
         c = ", ".join(f"{k} {v[0] / 2 ** 20:g} MiB (shared by {v[1]})" for k, v in sorted(self.cache.items()))
-        bws = "; ".join(f"{ws / 2 ** 20:.3g} MiB x {t} thread(s): {v[1] / 1e9:.1f} GB/s (median {v[0] / 1e9:.1f})"
+        bws = "; ".join(f"{ws / 2 ** 20:.3g} MiB x {t} thread(s): {v[1] / 1e9:.1f} GB/s (median {v[0] / 1e9:.1f}; "
+                        f"best of {self._samples.get((ws, t), 1)} samples)"
                         for (ws, t), v in sorted(self._bw.items()))
         return [f"roofline: the tighter of the memory bound (the copy bandwidth, fastest of repeats, of the "
                 f"level the working set fits in, measured by a copy of the same working set on the same "
-                f"threads) and the instruction bound (ops per word x 2 / ternary logic, {VECTOR_PIPES} "
+                f"threads, sampled before and after the kernel's timing, the best kept) and the instruction bound (ops per word x 2 / ternary logic, {VECTOR_PIPES} "
                 f"vector pipes a core times the row's cores (its threads, at most {usable_cpus()} CPUs), "
                 f"{self.bits // 64} lanes from the CPU flags, clock {self.clock / 1e9:.2f} GHz "
                 f"from a timed dependent shift-add chain); bound names it, fraction_of_bound = rate / bound",
