@@ -35,6 +35,10 @@ j - 1 .. j + 4, each row's sums serving the three output rows that need them, (5
 rows without the GIL, meeting at a barrier inside the compiled loop after every generation: no
 second, parallel compile.
 
+tile_life: the same sweep on the vector-strided rows of the temporal-blocking tiles (tiles_pass,
+nw % 64 == 0): a word's row neighbours one vector away, aligned loads, rows moved in and out of a
+tile by 8 x 8 word transposes.
+
 Any other outer-totalistic rule (band_rule) acts on the 9-sum s = n + alive (born when s in B,
 survives when s - 1 in S): each row's horizontal sums once into a ring of three rows, then the
 4-bit sum by carry-save adders and a multiplexer tree on the two rule masks (slower, same
