@@ -234,8 +234,9 @@ class Machine:
                         for (ws, t), v in sorted(self._bw.items()))
         return [f"roofline: the tighter of the memory bound (the copy bandwidth, fastest of repeats, of the "
                 f"level the working set fits in, measured by a copy of the same working set on the same "
-                f"threads, sampled before and after the kernel's timing, the best kept) and the instruction bound (ops per word x 2 / ternary logic, {VECTOR_PIPES} "
-                f"vector pipes a core times the row's cores (its threads, at most {usable_cpus()} CPUs), "
+                f"threads, sampled before and after the kernel's timing, the best kept) and the instruction "
+                f"bound (ops per word x 2 / ternary logic, {VECTOR_PIPES} vector pipes a core times the row's "
+                f"cores (its threads, at most {usable_cpus()} CPUs), "
                 f"{self.bits // 64} lanes from the CPU flags, clock {self.clock / 1e9:.2f} GHz "
                 f"from a timed dependent shift-add chain); bound names it, fraction_of_bound = rate / bound",
                 f"caches (sysfs): {c or 'unknown'}; ops per word: " + ", ".join(f"{k} {v:g}" for k, v in OPS.items()),
