@@ -292,6 +292,12 @@ def test_a_wrong_read_time_is_seen():
     (dict(pattern="interaction_gate", rule="bbm", initial__a=[1, 0], initial__b=[1]), "initial.a"),
     (dict(pattern="interaction_gate", rule="bbm", initial__spacing=17), "initial.spacing"),
     (dict(pattern="interaction_gate", rule="bbm", n=64), "geometry.nx"),
+    (dict(time__implementation="bitpacked", time__tile_rows=8), "time.tile_generations"),
+    (dict(time__implementation="bitpacked", time__tile_generations=4), "time.tile_rows"),
+    (dict(time__tile_rows=8, time__tile_generations=4), "time.tile_rows"),  # blocking on 'lut'
+    (dict(time__implementation="bitpacked", time__tile_rows=65, time__tile_generations=4), "time.tile_rows"),
+    (dict(time__implementation="bitpacked", time__tile_rows=8, time__tile_generations=10 ** 9),
+     "time.tile_generations"),
 ])
 def test_bad_input_is_refused_before_running(over, key):
     args = dict(over)

@@ -78,6 +78,12 @@ METHOD = fx.method(
             "implementation": Field("str", "lut", "engine: the look-up table (every rule) or "
                                     "bit-packed Life (Moore rules)", ("lut", "bitpacked")),
             "threads": Field("int", 1, "numba threads of 'bitpacked'", low=0),
+            "tile_rows": Field("int", 0, "temporal blocking of 'bitpacked' (kernels.tiles_pass; B3/S23 "
+                               "tiles vector-strided where nx is a multiple of 4096): rows of a tile's "
+                               "band, with tile_generations; 0 and 0: automatic (112 rows x 16 "
+                               "generations beyond 32 MiB of lattice, else none)", low=0, low_inclusive=True),
+            "tile_generations": Field("int", 0, "generations a pass of temporal blocking (see tile_rows)",
+                                      low=0, low_inclusive=True),
             "reverse": Field("bool", False, "then run the time-reversed rule as many steps back "
                              "(Margolus rules)"),
             "phase": Field("int", 0, "Margolus partition of the first step: blocks start at "
@@ -150,6 +156,17 @@ class System:
             if g["nx"] % 64:
                 raise SceneError(path, "geometry.nx", f"must be a multiple of 64 for 'bitpacked' "
                                  f"(64 cells a word), got {g['nx']}")
+        rows, gens = tm["tile_rows"], tm["tile_generations"]
+        if (rows == 0) != (gens == 0):
+            raise SceneError(path, "time.tile_generations" if rows else "time.tile_rows",
+                             f"temporal blocking needs both tile_rows and tile_generations (or neither: "
+                             f"automatic), got {rows} and {gens}")
+        if rows and tm["implementation"] != "bitpacked":
+            raise SceneError(path, "time.tile_rows", "temporal blocking is a mode of 'bitpacked'; "
+                             f"{tm['implementation']!r} has none", ("lut", "bitpacked"))
+        for key, v in (("tile_rows", rows), ("tile_generations", gens)):
+            if v > g["ny"]:  # a tile is tile_rows + 2 tile_generations rows: at most three lattices
+                raise SceneError(path, f"time.{key}", f"at most geometry.ny = {g['ny']} rows, got {v}")
         if not moore and (g["nx"] % 2 or g["ny"] % 2):
             raise SceneError(path, "geometry.nx" if g["nx"] % 2 else "geometry.ny",
                              "a Margolus rule needs an even lattice (2 x 2 blocks)")
@@ -233,7 +250,8 @@ def initial_cells(scene, system):
 def make_engine(scene, system, cells):
     tm = scene.time
     if tm["implementation"] == "bitpacked":
-        return BitEngine(system, cells, threads=tm["threads"])
+        return BitEngine(system, cells, threads=tm["threads"],
+                         blocking=(tm["tile_rows"], tm["tile_generations"]) if tm["tile_rows"] else "auto")
     return LutEngine(system, cells)
 
 
@@ -379,9 +397,13 @@ def resources(scene) -> Resources:
     check_sampling(scene, tm["steps"], steps_from="time.steps")
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
+    # temporal blocking's tiles: two buffers a thread of (tile_rows + 2 tile_generations) rows of
+    # nx / 64 + 16 words (bitpack._tiles)
+    tiles = (8.0 * 2 * max(1, tm["threads"]) * (tm["tile_rows"] + 2 * tm["tile_generations"]) * (nx / 64 + 16)
+             if tm["tile_rows"] else 0.0)
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")
     if tm["keep_states"]:
         keys = keys + ("time.keep_states", "time.sample_every")
-    return Resources(max(per * cells, init) + kept + (2 * cells if tm["reverse"] else 0), float(tm["steps"]), keys,
+    return Resources(max(per * cells, init) + kept + tiles + (2 * cells if tm["reverse"] else 0), float(tm["steps"]), keys,
                      f"a {ny} x {nx} lattice ({tm['implementation']}) and {samples if tm['keep_states'] else 0} "
                      "kept states", ("time.steps",))
