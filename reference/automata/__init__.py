@@ -25,6 +25,7 @@ reported with their origin, the plane coordinates of array cell [0, 0].
 """
 from __future__ import annotations
 
+import math
 import time as _time
 
 import numpy as np
@@ -35,6 +36,7 @@ from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
 from ..trajectory import Trajectory
 from . import bbm, patterns as P, rules as R
+from .bitpack import tile_shape
 from .engine import BitEngine, LutEngine
 
 CIRCUITS = ("interaction_gate", "mirror")
@@ -397,9 +399,9 @@ def resources(scene) -> Resources:
     check_sampling(scene, tm["steps"], steps_from="time.steps")
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
-    # temporal blocking's tiles: two buffers a thread of (tile_rows + 2 tile_generations) rows of
-    # nx / 64 + 16 words (bitpack._tiles)
-    tiles = (8.0 * 2 * max(1, tm["threads"]) * (tm["tile_rows"] + 2 * tm["tile_generations"]) * (nx / 64 + 16)
+    # temporal blocking's tiles: two buffers a thread (bitpack.tile_shape; counted as B3/S23's, the
+    # larger, whatever the rule)
+    tiles = (8.0 * 2 * max(1, tm["threads"]) * math.prod(tile_shape(nx // 64, tm["tile_rows"], tm["tile_generations"], True))
              if tm["tile_rows"] else 0.0)
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")
     if tm["keep_states"]:

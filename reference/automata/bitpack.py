@@ -36,15 +36,20 @@ def _blocking(a, b, blocking):
     return blocking
 
 
+def tile_shape(nw, band_rows, depth, special=False) -> tuple:
+    """The words of one tile buffer: (band_rows + 2 depth, nw + 2), or for B3/S23 where nw % 64 ==
+    0 (nx a multiple of 4096) the vector-strided rows of kernels.tile_life, (band_rows + 2 depth,
+    nw + 16)."""
+    return (band_rows + 2 * depth, nw + 16 if special and nw % 64 == 0 else nw + 2)
+
+
 def _tiles(a, band_rows, depth, special=False):
-    """The two buffers of a thread's tiles: (band_rows + 2 depth, nw + 2) words, or for B3/S23
-    where nw % 64 == 0 (nx a multiple of 4096) the vector-strided rows of kernels.tile_life,
-    (band_rows + 2 depth, nw + 16) words, 64-byte aligned (its loads are whole cache lines)."""
+    """The two buffers of a thread's tiles (tile_shape); vector-strided ones 64-byte aligned (its
+    loads are whole cache lines)."""
     nw = a.shape[1] - 2
-    if not (special and nw % 64 == 0):
-        return (np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64),
-                np.empty((band_rows + 2 * depth, a.shape[1]), np.uint64))
-    shape = (band_rows + 2 * depth, nw + 16)
+    shape = tile_shape(nw, band_rows, depth, special)
+    if shape[1] == a.shape[1]:
+        return np.empty(shape, np.uint64), np.empty(shape, np.uint64)
     out = []
     for _ in range(2):
         buf = np.empty(shape[0] * shape[1] + 8, np.uint64)

@@ -85,14 +85,15 @@ def _bit_row(model, n, th, eng, steps, repeats, machine=None, **extra):
     """A bit-sliced row: `steps` steps of eng timed `repeats` times (see _rate); machine: a
     roofline.Machine that samples the row's copy bound just before the timing (and again when
     the bound is taken, after it)."""
+    lattice_MiB = (eng.a.nbytes + eng.b.nbytes) / 2 ** 20
     if machine is not None:
-        machine.sample(extra.get("tile_MiB", 0) * 2 ** 20 or eng.a.nbytes + eng.b.nbytes, th)
+        machine.sample(working_set(dict(extra, lattice_MiB=lattice_MiB)), th)
     med, best, cpu, busy = _rate(eng, steps, repeats, th)
     work = n * n * steps
     extra.setdefault("implementation", "bit-sliced (numba)")
     return dict(model=model, size=f"{n}^2", threads=th,
                 site_updates_per_s=work / med, best_per_s=work / best, cpu_per_s=work / cpu,
-                busy_cores=busy, lattice_MiB=(eng.a.nbytes + eng.b.nbytes) / 2 ** 20,
+                busy_cores=busy, lattice_MiB=lattice_MiB,
                 bytes_per_site=MODELS[model][1], fraction_of_ceiling=None, **extra)
 
 
@@ -178,12 +179,16 @@ BOUND_COLUMNS = ["bound", "bound_per_s", "fraction_of_bound", "best_fraction_of_
                  "instruction_cores"]
 
 
+def working_set(r) -> float:
+    """Bytes a bit-sliced row's sweeps stream: both buffers, or a temporal-blocking row's tiles."""
+    return (r.get("tile_MiB") or r["lattice_MiB"]) * 2 ** 20
+
+
 def add_bound(r, machine, kernel, rate_key="site_updates_per_s", best_key="best_per_s"):
     """The roofline of a bit-sliced row (partival.validate.benchmarks.roofline): the tighter of the
     copy bandwidth of the cache level its working set fits in (both buffers; a temporal-blocking
     row: its tiles, which every sweep streams) and the instruction bound of its kernel."""
-    ws = (r.get("tile_MiB") or r["lattice_MiB"]) * 2 ** 20
-    r.update(machine.bound(r[rate_key], r["bytes_per_site"], ws, r["threads"], kernel))
+    r.update(machine.bound(r[rate_key], r["bytes_per_site"], working_set(r), r["threads"], kernel))
     if r.get(best_key):
         r["best_fraction_of_bound"] = r[best_key] / r["bound_per_s"]
 
