@@ -443,6 +443,27 @@ def test_vector_strided_tiles_equal_plain_generations(threads):
             assert np.array_equal(a, ref), f"states differ at {ny} x {nx} with blocking {blocking}"
 
 
+def test_the_sweep_beyond_the_caches_prefetches_and_writes_the_same_rows():
+    """A lattice beyond kernels.PREFETCH_ABOVE (both buffers) takes the strips that prefetch the
+    next sub-band (hints only): the same rows as the row groups, for the whole lattice and for
+    bands ending at its last rows, where the prefetch would run past the array."""
+    from partival.reference.automata import kernels as K
+
+    nx = 16384
+    nw = nx // 64
+    ny = K.PREFETCH_ABOVE // (16 * (nw + 2)) + 3
+    assert 16 * ny * (nw + 2) > K.PREFETCH_ABOVE
+    a = np.random.default_rng(5).integers(0, 2 ** 63, size=(ny, nw + 2), dtype=np.uint64)
+    one, s63 = np.uint64(1), np.uint64(63)
+    a[:, 0] = (a[:, nw] << one) | (a[:, nw] >> s63)
+    a[:, nw + 1] = (a[:, 1] >> one) | (a[:, 1] << s63)
+    for j0, j1 in ((0, ny), (ny - K.SUBBAND - 5, ny), (3, 2 * K.SUBBAND + 4)):
+        fast, rows = np.full_like(a, 7), np.full_like(a, 7)
+        K.band_life(a, fast, j0, j1)
+        K.band_rows(a, rows, j0, j1)
+        assert np.array_equal(fast, rows), (j0, j1)
+
+
 @pytest.mark.parametrize("ny, nx", [(9, 512), (70, 1024), (200, 1536), (67, 2048)])
 def test_vector_sweep_equals_the_row_groups_on_any_band_of_rows(ny, nx):
     """kernels.band_life's sweep down the rows (nx a multiple of 512) writes exactly the rows

@@ -49,7 +49,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from .simd import ghost_left, ghost_right, lane, load_acquire, sched_yield, store_release, transpose8, vload, vstore
+from .simd import (ghost_left, ghost_right, lane, load_acquire, prefetch_read, prefetch_write, sched_yield, store_release,
+                   transpose8, vload, vstore)
 
 ONE, S63 = np.uint64(1), np.uint64(63)
 FAST = dict(fastmath=True, boundscheck=False, error_model="numpy")
@@ -151,6 +152,14 @@ def band_rows(src, dst, j0, j1):
 
 EIGHT = np.uint64(8)
 SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows stay in L1/L2
+# Beyond the last-level cache (both buffers above this many bytes) each strip prefetches the words
+# it will read and write one sub-band later: without it the sub-band's first strip waits on memory
+# a row at a time (its loads a row apart, which the hardware prefetchers here do not run ahead
+# of). Measured, one thread, interleaved, the same code with and without: 16384^2 (64.5 MiB)
+# 1.21-1.31x; 8192^2 (17 MiB, in L3) 0.92-1.08x; 4096^2 (8 MiB) 0.73-0.88x: the hints only cost
+# there. 32 MiB: this machine's L3, as bitpack.BLOCK_ABOVE.
+PREFETCH_ABOVE = 32 * 2 ** 20
+O15 = np.uint64(15)
 
 
 @nb.njit(cache=True, **FAST)
@@ -185,23 +194,41 @@ def below(j, ny):
 
 
 @nb.njit(cache=True, **FAST)
+def ahead(fs, fd, r, k, ny, UW):
+    """Prefetch words k .. k + 15 of the row at flat word r + SUBBAND rows (three cache lines, to
+    be read in fs and written in fd), if the lattice has that row."""
+    b = r + k + np.uint64(SUBBAND) * UW
+    if b + O15 < np.uint64(ny) * UW:
+        prefetch_read(fs, b)
+        prefetch_read(fs, b + EIGHT)
+        prefetch_read(fs, b + O15)
+        prefetch_write(fd, b)
+        prefetch_write(fd, b + EIGHT)
+        prefetch_write(fd, b + O15)
+
+
+@nb.njit(cache=True, **FAST)
 def vrow2(fs, o, D):
     """vsums of the two vectors at words o and o + 8."""
     return vsums(fs, o, D) + vsums(fs, o + EIGHT, D)
 
 
 @nb.njit(cache=True, inline="always", **FAST)
-def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last, D):
+def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last, D, pf=False):
     """Output rows j0 <= j < j1 of the two vectors at words k and k + 8 (first: k = 1; last: k + 15
     = nw), going down the rows with the sums of the rows above (A, a), at (t c x P, u d y p) and
     below in registers: each row loaded and summed once. Unrolled by three, so that the window
     moves by renaming registers rather than copying them; jm is the row above j0; D the distance
-    of a word's row neighbours (vsums)."""
+    of a word's row neighbours (vsums); pf: prefetch the next sub-band's words (ahead)."""
     _, _, A0, A1, _, _, _, a0, a1, _ = vrow2(fs, np.uint64(jm) * UW + k, D)
     t, c, P0, P1, x, u, d, p0, p1, y = vrow2(fs, np.uint64(j0) * UW + k, D)
     j = j0
     while j + 3 <= j1:
         r = np.uint64(j) * UW
+        if pf:
+            ahead(fs, fd, r, k, ny, UW)
+            ahead(fs, fd, r + UW, k, ny, UW)
+            ahead(fs, fd, r + UW + UW, k, ny, UW)
         tq, cq, Q0, Q1, xq, uq, dq, q0, q1, yq = vrow2(fs, np.uint64(below(j, ny)) * UW + k, D)
         put(fd, r, k, life(A0, A1, t, c, x, Q0, Q1), first, False, NW)
         put(fd, r, k + EIGHT, life(a0, a1, u, d, y, q0, q1), False, last, NW)
@@ -242,8 +269,11 @@ def band_life(src, dst, j0, j1):
     strip (two vectors wide) down its rows: per output word 3 loads (2 unaligned), 19 bitwise
     ops (5 for its row's sums, 14 for the rule) and 1 store, nothing recomputed; the ghosts
     from the strip's registers where one strip holds the whole row (nw = 16: the row's cost
-    there), else from the words written, after each sub-band. Three strip variants inlined:
-    numba took 38 s to compile six (a variant for each strip with a row end). Only the strips
+    there), else from the words written, after each sub-band; beyond the caches (PREFETCH_ABOVE)
+    the strips prefetch the next sub-band. Four strip variants inlined (the two-vector strip
+    holding both row ends, the inner strip without and with the prefetch, the odd one-vector
+    strip; 12.4-13.5 s of compilation against 9.3-9.6 s for the first three alone): numba took
+    38 s to compile six (a variant for each strip with a row end). Only the strips
     and put are inlined in numba's IR (inline="always": their constant row-end flags fold); the
     small helpers (sums, life, ghost_row, ...) are plain compiled functions that LLVM inlines,
     to the same machine code (each opcode of band_life's assembly within two of its count before),
@@ -256,6 +286,7 @@ def band_life(src, dst, j0, j1):
     NW, UW = np.uint64(w - 2), np.uint64(w)
     fs, fd = src.reshape(ny * w), dst.reshape(ny * w)
     nv = (w - 2) // 8  # vectors a row
+    beyond = 16 * ny * w > PREFETCH_ABOVE  # both buffers beyond the caches: prefetch (PREFETCH_ABOVE)
     for jb in range(j0, j1, SUBBAND):
         je = min(jb + SUBBAND, j1)
         jm = jb - 1 if jb > 0 else ny - 1
@@ -264,7 +295,10 @@ def band_life(src, dst, j0, j1):
             continue
         m = 0
         while m + 2 <= nv:
-            strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE)
+            if beyond:
+                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE, True)
+            else:
+                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE)
             m += 2
         if m < nv:
             strip1(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False)

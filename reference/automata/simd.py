@@ -16,6 +16,8 @@ vload/vstore: words i .. i + 7 of a 1-D uint64 array (any alignment; no bounds c
 caller keeps i + 7 inside the array); lane(v, i): word i of v as a uint64. For the vector-strided
 rows of the temporal-blocking tiles (kernels.tile_life): ghost_left / ghost_right (a lane shift
 and a one-bit rotation, two instructions) and transpose8 (an 8 x 8 block of words, 24 shuffles).
+prefetch_read / prefetch_write: software prefetch of a cache line (llvm.prefetch) for the sweep of a
+lattice beyond the caches.
 """
 from __future__ import annotations
 
@@ -170,6 +172,26 @@ def transpose8(typingctx, src, s0, ss, dst, d0, ds):
             doff = builder.add(doff, ds_)
         return context.get_dummy_value()
     return types.none(src, s0, ss, dst, d0, ds), codegen
+
+
+def _prefetch(write: int):
+    @intrinsic
+    def prefetch(typingctx, arr, idx):
+        def codegen(context, builder, sig, args):
+            i8p = ir.IntType(8).as_pointer()
+            fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(
+                ir.VoidType(), [i8p] + [ir.IntType(32)] * 3), "llvm.prefetch.p0i8")
+            ptr = builder.bitcast(_element(context, builder, sig.args[0], *args), i8p)
+            # (address, read 0 / write 1, locality 3: into L1, data cache 1)
+            builder.call(fn, [ptr] + [ir.Constant(ir.IntType(32), c) for c in (write, 3, 1)])
+            return context.get_dummy_value()
+        return types.none(arr, idx), codegen
+    return prefetch
+
+
+# prefetch_read(arr, i) / prefetch_write(arr, i): a hint to bring the cache line of arr[i] into L1,
+# for reading (prefetcht0) or for writing (prefetchw); never faults, whatever i
+prefetch_read, prefetch_write = _prefetch(0), _prefetch(1)
 
 
 # --- a barrier between threads inside compiled code ---------------------------------------------
