@@ -155,9 +155,9 @@ SUBBAND = 64  # rows a strip goes down before the next strip: the band's rows st
 # Beyond the last-level cache (both buffers above this many bytes) each strip prefetches the words
 # it will read and write one sub-band later: without it the sub-band's first strip waits on memory
 # a row at a time (its loads a row apart, which the hardware prefetchers here do not run ahead
-# of). Measured, one thread, interleaved, the same code with and without: 16384^2 (64.5 MiB)
-# 1.21-1.31x; 8192^2 (17 MiB, in L3) 0.92-1.08x; 4096^2 (8 MiB) 0.73-0.88x: the hints only cost
-# there. 32 MiB: this machine's L3, as bitpack.BLOCK_ABOVE.
+# of). Measured, one thread, the same code with and without: 16384^2 (64.5 MiB) 1.24-1.36x;
+# 8192^2 (17 MiB, in L3) 1.06x; 4096^2 (4.1 MiB) 0.73x: the hints only cost there
+# (docs/automata.md). 32 MiB: this machine's L3, as bitpack.BLOCK_ABOVE.
 PREFETCH_ABOVE = 32 * 2 ** 20
 O15 = np.uint64(15)
 
