@@ -445,8 +445,8 @@ def test_vector_strided_tiles_equal_plain_generations(threads):
 
 def test_the_sweep_beyond_the_caches_prefetches_and_writes_the_same_rows():
     """A lattice beyond kernels.PREFETCH_ABOVE (both buffers) takes the strips that prefetch the
-    next sub-band (hints only): the same rows as the row groups, for the whole lattice and for
-    bands ending at its last rows, where the prefetch would run past the array."""
+    next sub-band (hints only, none past the band's last row): the same rows as the row groups,
+    for the whole lattice, a band ending at its last row and one ending inside it."""
     from partival.reference.automata import kernels as K
 
     nx = 16384

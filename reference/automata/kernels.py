@@ -194,11 +194,12 @@ def below(j, ny):
 
 
 @nb.njit(cache=True, **FAST)
-def ahead(fs, fd, r, k, ny, UW):
+def ahead(fs, fd, r, k, UW, stop):
     """Prefetch words k .. k + 15 of the row at flat word r + SUBBAND rows (three cache lines, to
-    be read in fs and written in fd), if the lattice has that row."""
+    be read in fs and written in fd), if that row is before row `stop` (the band's end: a thread
+    does not ask for the lines another thread is writing)."""
     b = r + k + np.uint64(SUBBAND) * UW
-    if b + O15 < np.uint64(ny) * UW:
+    if b + O15 < np.uint64(stop) * UW:
         prefetch_read(fs, b)
         prefetch_read(fs, b + EIGHT)
         prefetch_read(fs, b + O15)
@@ -214,21 +215,22 @@ def vrow2(fs, o, D):
 
 
 @nb.njit(cache=True, inline="always", **FAST)
-def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last, D, pf=False):
+def strip2(fs, fd, k, jm, j0, j1, ny, UW, NW, first, last, D, pf=False, stop=0):
     """Output rows j0 <= j < j1 of the two vectors at words k and k + 8 (first: k = 1; last: k + 15
     = nw), going down the rows with the sums of the rows above (A, a), at (t c x P, u d y p) and
     below in registers: each row loaded and summed once. Unrolled by three, so that the window
     moves by renaming registers rather than copying them; jm is the row above j0; D the distance
-    of a word's row neighbours (vsums); pf: prefetch the next sub-band's words (ahead)."""
+    of a word's row neighbours (vsums); pf: prefetch the next sub-band's words before row stop
+    (ahead)."""
     _, _, A0, A1, _, _, _, a0, a1, _ = vrow2(fs, np.uint64(jm) * UW + k, D)
     t, c, P0, P1, x, u, d, p0, p1, y = vrow2(fs, np.uint64(j0) * UW + k, D)
     j = j0
     while j + 3 <= j1:
         r = np.uint64(j) * UW
         if pf:
-            ahead(fs, fd, r, k, ny, UW)
-            ahead(fs, fd, r + UW, k, ny, UW)
-            ahead(fs, fd, r + UW + UW, k, ny, UW)
+            ahead(fs, fd, r, k, UW, stop)
+            ahead(fs, fd, r + UW, k, UW, stop)
+            ahead(fs, fd, r + UW + UW, k, UW, stop)
         tq, cq, Q0, Q1, xq, uq, dq, q0, q1, yq = vrow2(fs, np.uint64(below(j, ny)) * UW + k, D)
         put(fd, r, k, life(A0, A1, t, c, x, Q0, Q1), first, False, NW)
         put(fd, r, k + EIGHT, life(a0, a1, u, d, y, q0, q1), False, last, NW)
@@ -296,7 +298,7 @@ def band_life(src, dst, j0, j1):
         m = 0
         while m + 2 <= nv:
             if beyond:
-                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE, True)
+                strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE, True, j1)
             else:
                 strip2(fs, fd, np.uint64(1 + 8 * m), jm, jb, je, ny, UW, NW, False, False, ONE)
             m += 2
