@@ -453,7 +453,7 @@ def test_the_sweep_beyond_the_caches_prefetches_and_writes_the_same_rows():
     nw = nx // 64
     ny = K.PREFETCH_ABOVE // (16 * (nw + 2)) + 3
     assert 16 * ny * (nw + 2) > K.PREFETCH_ABOVE
-    a = np.random.default_rng(5).integers(0, 2 ** 63, size=(ny, nw + 2), dtype=np.uint64)
+    a = np.random.default_rng(5).integers(0, 2 ** 64, size=(ny, nw + 2), dtype=np.uint64)  # every bit
     one, s63 = np.uint64(1), np.uint64(63)
     a[:, 0] = (a[:, nw] << one) | (a[:, nw] >> s63)
     a[:, nw + 1] = (a[:, 1] >> one) | (a[:, 1] << s63)

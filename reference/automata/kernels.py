@@ -274,7 +274,7 @@ def band_life(src, dst, j0, j1):
     there), else from the words written, after each sub-band; beyond the caches (PREFETCH_ABOVE)
     the strips prefetch the next sub-band. Four strip variants inlined (the two-vector strip
     holding both row ends, the inner strip without and with the prefetch, the odd one-vector
-    strip; 12.4-13.5 s of compilation against 9.3-9.6 s for the first three alone): numba took
+    strip; `generations` compiles in 12.4-13.5 s with them, 9.3-9.6 s with the first three): numba took
     38 s to compile six (a variant for each strip with a row end). Only the strips
     and put are inlined in numba's IR (inline="always": their constant row-end flags fold); the
     small helpers (sums, life, ghost_row, ...) are plain compiled functions that LLVM inlines,
