@@ -25,7 +25,8 @@ def kernels():
 
 
 # temporal blocking (kernels.tiles_pass) beyond this lattice size (both buffers): below it the
-# lattice sits in the caches, where a generation a sweep is as fast and recomputes no halo
+# lattice sits in the caches, where a generation a sweep is as fast and recomputes no halo (the
+# plain sweep's prefetch starts at the same size, kernels.PREFETCH_ABOVE: this machine's L3)
 BLOCK_ABOVE = 32 * 2 ** 20
 BLOCKING = (112, 16)  # (rows of a tile's band, generations a pass): 0.6 MiB of tile at 16384 columns
 
