@@ -436,6 +436,8 @@ def test_vector_strided_tiles_equal_plain_generations(threads):
             a = K.pack(cells)
             x, _ = K._tiles(a, *blocking, special)
             assert x.shape[1] == a.shape[1] + 14 and x.ctypes.data % 64 == 0  # the vector-strided path
+            for sp in (special, False):  # the memory estimate's bytes are the buffers' (both layouts)
+                assert K.tiles_nbytes(a.shape[1] - 2, *blocking, sp, 3) == 3 * 2 * K._tiles(a, *blocking, sp)[0].nbytes
             run = K.run_threaded if threads > 1 else K.run_serial
             args = (threads,) if threads > 1 else ()
             a, b = run(a, K.spare(a), 13, born, keep, special, *args, blocking=blocking)

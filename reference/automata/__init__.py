@@ -25,7 +25,6 @@ reported with their origin, the plane coordinates of array cell [0, 0].
 """
 from __future__ import annotations
 
-import math
 import time as _time
 
 import numpy as np
@@ -36,7 +35,7 @@ from ..preflight import Limit, Resources
 from ..schema import Field, SceneError
 from ..trajectory import Trajectory
 from . import bbm, patterns as P, rules as R
-from .bitpack import tile_shape
+from .bitpack import tiles_nbytes
 from .engine import BitEngine, LutEngine
 
 CIRCUITS = ("interaction_gate", "mirror")
@@ -399,9 +398,9 @@ def resources(scene) -> Resources:
     check_sampling(scene, tm["steps"], steps_from="time.steps")
     samples = len(range(0, tm["steps"] + 1, tm["sample_every"])) + 1
     kept = samples * cells if tm["keep_states"] else 0.0
-    # temporal blocking's tiles: two buffers a thread (bitpack.tile_shape; counted as B3/S23's, the
+    # temporal blocking's tiles: two buffers a thread (bitpack.tiles_nbytes; counted as B3/S23's, the
     # larger, whatever the rule)
-    tiles = (8.0 * 2 * max(1, tm["threads"]) * math.prod(tile_shape(nx // 64, tm["tile_rows"], tm["tile_generations"], True))
+    tiles = (float(tiles_nbytes(nx // 64, tm["tile_rows"], tm["tile_generations"], True, max(1, tm["threads"])))
              if tm["tile_rows"] else 0.0)
     keys = ("geometry.nx", "geometry.ny", "time.steps") if g["boundary"] == "plane" else ("geometry.nx", "geometry.ny")
     if tm["keep_states"]:

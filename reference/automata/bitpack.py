@@ -44,6 +44,12 @@ def tile_shape(nw, band_rows, depth, special=False) -> tuple:
     return (band_rows + 2 * depth, nw + 16 if special and nw % 64 == 0 else nw + 2)
 
 
+def tiles_nbytes(nw, band_rows, depth, special=False, threads=1) -> int:
+    """Bytes of the tiles of `threads` threads: two tile buffers (tile_shape) each."""
+    rows, words = tile_shape(nw, band_rows, depth, special)
+    return 2 * threads * 8 * rows * words
+
+
 def _tiles(a, band_rows, depth, special=False):
     """The two buffers of a thread's tiles (tile_shape); vector-strided ones 64-byte aligned (its
     loads are whole cache lines)."""

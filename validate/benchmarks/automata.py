@@ -103,7 +103,7 @@ def life_rows(n, gens, threads, repeats, lut=True, blockings=(None,), machine=No
                 assert np.array_equal(plain.a, eng.a), f"temporal blocking ({th} threads) differs at {n}^2"
                 del plain
                 g = -(-gens // bl[1]) * bl[1]  # whole passes
-                tiles = th * 2 * 8 * int(np.prod(K.tile_shape(eng.a.shape[1] - 2, *bl, eng.special)))
+                tiles = K.tiles_nbytes(eng.a.shape[1] - 2, *bl, eng.special, th)
                 row.update(engine="reference bit-packed, temporal blocking (numba)", working_set_MiB=tiles / 2 ** 20,
                            blocking=f"{bl[0]} rows x {bl[1]} generations a pass", sweeps_per_pass=bl[1])
             if machine is not None:  # the bound's copy sampled before the timing, again after it
